@@ -301,11 +301,9 @@ def pad_depth_for_force(force, E=3.0e6, R=0.025):
     return d
 
 
-def test_pad_force_follows_the_sphere_law():
-    """Pressed into the table, the pad follows F = pi E (d' ^2 - 2 d'^3 / (3 R)) with
-    d' = d - delta: the tetrahedral mesh (resolution hint h = 5 mm) is inscribed in the
-    sphere, so its surface sits a constant delta inside, of the order of the facet sag
-    R (1 - cos(h / (2 R))) = 125 um."""
+def pad_insets(depths=(0.8e-3, 1.2e-3, 1.6e-3)):
+    """The pad pressed to each depth into the table (static, tool pointing down): returns
+    d - d_law(F) for each, the constant by which the mesh sits inside the sphere."""
     builder, plant, scene_graph, parser = _new_plant()
     (tool,) = parser.AddModels(url=TOOL_URL)
     (table,) = parser.AddModels(url=TABLE_URL)
@@ -316,7 +314,7 @@ def test_pad_force_follows_the_sphere_law():
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyContextFromRoot(context)
     insets = []
-    for d in (0.8e-3, 1.2e-3, 1.6e-3):
+    for d in depths:
         # Tool pointing down (+z of tool_body along world -z), tip at z = -d.
         X_WT = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0, 0, TCP_OFFSET - d])
         plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("tool_body", tool), X_WT)
@@ -325,5 +323,14 @@ def test_pad_force_follows_the_sphere_law():
         assert results.num_point_pair_contacts() == 0
         force = abs(results.hydroelastic_contact_info(0).F_Ac_W().translational()[2])
         insets.append(d - pad_depth_for_force(force))
+    return insets
+
+
+def test_pad_force_follows_the_sphere_law():
+    """Pressed into the table, the pad follows F = pi E (d'^2 - 2 d'^3 / (3 R)) with
+    d' = d - delta: the tetrahedral mesh (resolution hint h = 5 mm) is inscribed in the
+    sphere, so its surface sits a constant delta inside, of the order of the facet sag
+    R (1 - cos(h / (2 R))) = 125 um."""
+    insets = pad_insets()
     assert 0.0 < min(insets) and max(insets) < 0.25e-3
     assert max(insets) - min(insets) < 0.03e-3, insets

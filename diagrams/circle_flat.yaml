@@ -1,0 +1,16 @@
+# The hybrid force-impedance controller (seed eq. (15)-(19)) pressing 10 N on the table while
+# the TCP runs a fast circle (0.55 m/s) in the free directions. The robot starts on the
+# surface (approach: null); switch controllers with
+#   --scenario-text 'controller: !Conventional {}'
+surface: !Plane {}
+controller: !HybridForceImpedance {}     # Table I, experiment gains
+approach: null
+settle_time: 0.3                          # [s] F_des ramps up before the circle starts
+path: !Circle
+  center_uv: [0.0, 0.0]                   # [m] table origin
+  radius: 0.08                            # [m]
+  peak_speed: 0.55                        # [m/s] (seed Exp. 1: about 0.55 m/s)
+  revolutions: 2.0
+  ramp_time: 0.4                          # [s]
+desired_force: !ConstantForce {value: 10.0, ramp_time: 0.2}
+duration: 2.8

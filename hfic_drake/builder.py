@@ -1,0 +1,239 @@
+"""The one builder: a scenario in, a named Drake diagram out.
+
+    desired_motion_source --> controller --> torque_limits --> plant (3 kHz, compliant contact)
+    desired_force_source  --/    ^   ^                            |
+                                 |   +--- contact_wrench_sensor <--+ (contact results)
+                                 +------- plant state ------------+
+    (HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback)
+
+The plant is discrete at the torque-loop period; the controller is discrete at its own rate;
+every subsystem is named; visualization is added only when a Meshcat is passed.
+"""
+
+import copy
+import dataclasses as dc
+
+import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer
+from pydrake.multibody.meshcat import ContactVisualizer
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Saturation
+
+from . import scenario as sc
+from .arm import (NUM_JOINTS, TCP_FRAME, TOOL_BODY, ArmDynamics, add_arm, joint_limits,
+                  make_arm_model)
+from .control_laws import ImpedanceSettings, stiffness_matrix
+from .controllers import (CartesianImpedanceController, ConventionalController,
+                          ForceLoopGains, GravityCompensationController,
+                          HybridForceImpedanceController)
+from .force_pi import ForcePIController
+from .kinematics import UnreachableError, solve_tcp_pose
+from .resources import make_parser
+from .sensors import ContactWrenchSensor
+from .surfaces import Surface, surface_from_shape
+from .trajectories import (DesiredForceSource, DesiredMotionSource, DesiredTrajectory,
+                           ForceProfile, make_path)
+
+SURFACE_GEOMETRY = "surface"  # name of the contact geometry in the surface model files
+_REACHABILITY_SAMPLES = 24
+
+
+@dc.dataclass
+class Station:
+    """A built diagram and the handles a simulation and its analysis need."""
+
+    scenario: sc.Scenario
+    diagram: Diagram
+    plant: MultibodyPlant
+    controller: object
+    dynamics: ArmDynamics  # the controller's model of the arm
+    surface: Surface  # the constraint geometry the controller uses
+    trajectory: DesiredTrajectory
+    force_profile: ForceProfile
+    q0: np.ndarray
+    loggers: dict  # name -> VectorLogSink
+    limits: dict
+
+
+def _add_surface(plant, scene_graph, spec) -> tuple[object, object]:
+    """Welds the surface model at its pose; returns (model instance, contact geometry id)."""
+    (instance,) = make_parser(plant, scene_graph).AddModels(url=spec.model)
+    bodies = plant.GetBodyIndices(instance)
+    if len(bodies) != 1:
+        raise ValueError(f"surface.model {spec.model}: expected one link, got {len(bodies)}")
+    body = plant.get_body(bodies[0])
+    plant.WeldFrames(plant.world_frame(), body.body_frame(), spec.X_WS.GetDeterministicValue())
+    inspector = scene_graph.model_inspector()
+    ids = [g for g in plant.GetCollisionGeometriesForBody(body)
+           if inspector.GetName(g).split("::")[-1] == SURFACE_GEOMETRY]
+    if len(ids) != 1:
+        raise ValueError(f"surface.model {spec.model}: needs one collision geometry named "
+                         f"'{SURFACE_GEOMETRY}'")
+    return instance, ids[0]
+
+
+def _filter_arm_collisions(plant, scene_graph, handles, surface_instance) -> None:
+    """Only the tool's pad touches the surface: the arm's own collision shapes (kept for
+    clearance queries) are filtered against the surface and the tool."""
+
+    def geometries(instance):
+        return [g for b in plant.GetBodyIndices(instance)
+                for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))]
+
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeBetween(
+            GeometrySet(geometries(handles.arm)),
+            GeometrySet(geometries(surface_instance) + geometries(handles.tool))))
+
+
+def _impedance_settings(gains: sc.ImpedanceGains, q0: np.ndarray) -> ImpedanceSettings:
+    joint = gains.nullspace_joint - 1
+    return ImpedanceSettings(
+        K_x=stiffness_matrix(gains.translational_stiffness, gains.rotational_stiffness),
+        damping_ratio=gains.damping_ratio, nullspace_joint=joint, q_v_des=float(q0[joint]),
+        nullspace_stiffness=gains.nullspace_stiffness,
+        nullspace_damping=gains.nullspace_damping)
+
+
+def _make_controller(scenario: sc.Scenario, dynamics, surface, q0):
+    c = scenario.controller
+    settings = _impedance_settings(getattr(c, "gains", sc.ImpedanceGains()), q0)
+    common = dict(dynamics=dynamics, surface=surface, settings=settings,
+                  period=1.0 / scenario.controller_rate,
+                  max_condition=scenario.max_jbar_condition,
+                  stop_on_singularity=scenario.stop_on_singularity)
+    if isinstance(c, sc.GravityCompensation):
+        return GravityCompensationController(**common)
+    if isinstance(c, sc.CartesianImpedance):
+        return CartesianImpedanceController(normal_stiffness=c.normal_stiffness, **common)
+    if isinstance(c, sc.HybridForceImpedance):
+        return HybridForceImpedanceController(
+            velocity_coupling=c.velocity_coupling,
+            external_force_coupling=c.external_force_coupling, **common)
+    if isinstance(c, sc.Conventional):
+        return ConventionalController(
+            force_loop=ForceLoopGains(kp=c.kp, ki=c.ki, kd=c.kd,
+                                      derivative_cutoff_hz=c.derivative_cutoff_hz,
+                                      integral_limit=c.integral_limit), **common)
+    raise TypeError(f"unsupported controller {type(c).__name__}")
+
+
+def _plan_trajectory(scenario, dynamics, surface):
+    """The desired trajectory and the initial joint angles; checks reachability first."""
+    context = dynamics.plant.CreateDefaultContext()
+    q_seed = np.deg2rad(scenario.robot.q0_deg)
+    path = make_path(scenario.path)
+    approach = scenario.approach
+    if approach is None:
+        trajectory = DesiredTrajectory(surface, path, path_start_time=scenario.settle_time)
+        force_start = 0.0
+    else:
+        dynamics.plant.SetPositions(context, q_seed)
+        X = dynamics.tcp_pose(context)
+        trajectory = DesiredTrajectory(
+            surface, path, path_start_time=approach.duration + approach.hold,
+            depth=approach.depth, X_start=(X.translation(), X.rotation().matrix()),
+            approach_duration=approach.duration)
+        force_start = approach.duration
+    # Every sampled point of the path must be reachable: a clear error before simulating.
+    q = q_seed
+    times = np.linspace(trajectory.path_start_time, trajectory.end_time, _REACHABILITY_SAMPLES)
+    for i, t in enumerate(times):
+        p, R = trajectory.pose(t)
+        try:
+            q = solve_tcp_pose(dynamics, context, p, R, q)
+        except UnreachableError as e:
+            raise sc.ScenarioError(f"path: the desired trajectory at t = {t:.3f} s: {e}") \
+                from None
+        if i == 0:
+            q_start = q
+    q0 = q_start if approach is None else q_seed
+    force = ForceProfile(scenario.desired_force, force_start, trajectory.path_start_time)
+    return trajectory, force, q0
+
+
+def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
+    """Builds the whole diagram of `scenario`; adds Meshcat visualization if given."""
+    builder = DiagramBuilder()
+    plant_config = copy.copy(scenario.plant_config)
+    plant_config.time_step = 1.0 / scenario.torque_loop_rate
+    plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+    robot = scenario.robot
+    handles = add_arm(plant, robot.arm_model, robot.tool_model, robot.motor_inertia_scale,
+                      scene_graph)
+    surface_instance, surface_geometry = _add_surface(plant, scene_graph, scenario.surface)
+    _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
+    plant.Finalize()
+
+    inspector = scene_graph.model_inspector()
+    X_WG = (scenario.surface.X_WS.GetDeterministicValue()
+            @ inspector.GetPoseInFrame(surface_geometry))
+    surface = surface_from_shape(inspector.GetShape(surface_geometry), X_WG)
+
+    model_plant, _ = make_arm_model(robot.arm_model, robot.tool_model,
+                                    robot.motor_inertia_scale)
+    dynamics = ArmDynamics(model_plant, scenario.controller_model.tool_mass_scale)
+    trajectory, force_profile, q0 = _plan_trajectory(scenario, dynamics, surface)
+    plant.SetDefaultPositions(handles.arm, q0)
+
+    motion = builder.AddNamedSystem("desired_motion_source", DesiredMotionSource(trajectory))
+    force = builder.AddNamedSystem("desired_force_source", DesiredForceSource(force_profile))
+    controller = builder.AddNamedSystem(
+        "controller", _make_controller(scenario, dynamics, surface, q0))
+    limits = joint_limits(plant)
+    saturation = builder.AddNamedSystem("torque_limits",
+                                        Saturation(-limits["torque"], limits["torque"]))
+    tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
+    sensor = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
+        tool.index(), plant.GetCollisionGeometriesForBody(tool),
+        plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()))
+
+    state = plant.get_state_output_port(handles.arm)
+    builder.Connect(state, controller.GetInputPort("estimated_state"))
+    builder.Connect(motion.get_output_port(), controller.GetInputPort("desired_motion"))
+    builder.Connect(force.get_output_port(), controller.GetInputPort("desired_force"))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    sensor.GetInputPort("contact_results"))
+    builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+    builder.Connect(sensor.get_output_port(), controller.GetInputPort("measured_wrench"))
+    builder.Connect(controller.GetOutputPort("actuation"), saturation.get_input_port())
+    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port(handles.arm))
+
+    c = scenario.controller
+    if isinstance(c, sc.HybridForceImpedance):
+        pi = builder.AddNamedSystem("force_pi", ForcePIController(
+            kp=c.force_pi.kp, ki=c.force_pi.ki, period=1.0 / scenario.controller_rate,
+            integral_limit=c.force_pi.integral_limit,
+            contact_threshold=c.force_pi.contact_threshold))
+        select = np.zeros((1, NUM_JOINTS))
+        select[0, 0] = 1.0  # F_Phi^ext, the first of (F_Phi, F_x, F_v)^ext
+        selector = builder.AddNamedSystem("constraint_force_selector", MatrixGain(select))
+        builder.Connect(controller.GetOutputPort("external_task_force"),
+                        selector.get_input_port())
+        builder.Connect(selector.get_output_port(), pi.GetInputPort("measured_force"))
+        builder.Connect(force.get_output_port(), pi.GetInputPort("desired_force"))
+        builder.Connect(pi.GetOutputPort("force_feedback"),
+                        controller.GetInputPort("force_feedback"))
+
+    period = 1.0 / scenario.log_rate
+    loggers = {}
+    for name, port in [("state", state),
+                       ("commanded_torque", controller.GetOutputPort("actuation")),
+                       ("applied_torque", saturation.get_output_port()),
+                       ("contact_wrench", sensor.get_output_port()),
+                       ("desired_motion", motion.get_output_port()),
+                       ("desired_force", force.get_output_port()),
+                       ("diagnostics", controller.GetOutputPort("diagnostics"))]:
+        loggers[name] = LogVectorOutput(port, builder, period)
+        loggers[name].set_name(f"log_{name}")
+
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+        ContactVisualizer.AddToBuilder(builder, plant, meshcat)
+
+    diagram = builder.Build()
+    diagram.set_name("hfic_" + type(c).__name__)
+    return Station(scenario=scenario, diagram=diagram, plant=plant, controller=controller,
+                   dynamics=dynamics, surface=surface, trajectory=trajectory,
+                   force_profile=force_profile, q0=q0, loggers=loggers, limits=limits)

@@ -1,0 +1,217 @@
+"""The control laws of the seed as plain numpy functions, one per equation.
+
+- Cartesian impedance and the conventional force loop: eq. (3)-(6);
+- the model-based constraint force: eq. (14);
+- the hybrid force-impedance law: eq. (15), (16), (19), footnote 5 for the null space;
+- the optional PI force term: eq. (20).
+
+Conventions (task_space.py): task coordinates y = (Phi, x) with Phi along the inward surface
+normal; F^ext and F^des are forces the robot exerts on the surface, positive when pressing.
+The LeafSystems in controllers.py and force_pi.py only read ports and call these functions.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+from .arm import RobotTerms
+from .task_space import I_PHI, I_V, NUM_TASK, X_ROWS, TaskSpace
+
+
+@dc.dataclass
+class DesiredMotion:
+    """Desired TCP motion in the world frame."""
+
+    p: np.ndarray  # (3,) position
+    R: np.ndarray  # (3, 3) orientation
+    v: np.ndarray  # (3,) translational velocity
+    w: np.ndarray  # (3,) angular velocity
+    a: np.ndarray  # (3,) translational acceleration
+    alpha: np.ndarray  # (3,) angular acceleration
+
+    SIZE = 24
+
+    def to_vector(self) -> np.ndarray:
+        return np.concatenate([self.p, self.R.reshape(-1), self.v, self.w, self.a, self.alpha])
+
+    @staticmethod
+    def from_vector(x) -> "DesiredMotion":
+        x = np.asarray(x, dtype=float)
+        return DesiredMotion(p=x[0:3], R=x[3:12].reshape(3, 3), v=x[12:15], w=x[15:18],
+                             a=x[18:21], alpha=x[21:24])
+
+
+@dc.dataclass
+class TaskErrors:
+    """Errors and desired rates in the task coordinates y = (Phi, x), surface frame."""
+
+    y_err: np.ndarray  # (6,) y - y_des: [-n.dp, t1.dp, t2.dp, S^T e_rot]
+    ydot_err: np.ndarray  # (6,) ydot - ydot_des
+    ydot_des: np.ndarray  # (6,)
+    yddot_des: np.ndarray  # (6,)
+
+
+def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
+    """Rotation vector e (world frame) with R = exp([e]x) R_des; |e| < pi."""
+    R_err = R @ R_des.T
+    cos_angle = np.clip(0.5 * (np.trace(R_err) - 1.0), -1.0, 1.0)
+    angle = np.arccos(cos_angle)
+    axis_sin = 0.5 * np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
+                               R_err[1, 0] - R_err[0, 1]])
+    if angle < 1e-6:
+        return axis_sin  # sin(angle) ~ angle
+    if np.pi - angle < 1e-6:
+        raise FloatingPointError("orientation error of pi: the rotation axis is undefined")
+    return axis_sin * (angle / np.sin(angle))
+
+
+def task_errors(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion) -> TaskErrors:
+    """Maps the world-frame errors into the surface-frame task coordinates (W of task_space)."""
+    e_world = np.concatenate([orientation_error(terms.R, desired.R), terms.p - desired.p])
+    twist_des = np.concatenate([desired.w, desired.v])
+    accel_des = np.concatenate([desired.alpha, desired.a])
+    ydot_des = ts.W @ twist_des
+    # d/dt (W V_des) at the actual surface frame, so that perfect tracking gives x_err = 0.
+    yddot_des = ts.Wdot @ twist_des + ts.W @ accel_des
+    ydot = ts.J_y @ terms.qdot
+    return TaskErrors(y_err=ts.W @ e_world, ydot_err=ydot - ydot_des, ydot_des=ydot_des,
+                      yddot_des=yddot_des)
+
+
+def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
+    """Damping D for the damping ratio `zeta` in every mode of (Lambda, K): the double
+    diagonalization Q^T Lambda Q = I, Q^T K Q = diag(omega^2), D = Q^-T diag(2 zeta omega) Q^-1
+    (the seed's footnote 6 and [25]). Modes with zero stiffness get zero damping."""
+    L = np.linalg.cholesky(Lambda)
+    L_inv = np.linalg.inv(L)
+    K_tilde = L_inv @ K @ L_inv.T
+    omega2, U = np.linalg.eigh(0.5 * (K_tilde + K_tilde.T))
+    omega = np.sqrt(np.clip(omega2, 0.0, None))
+    LU = L @ U
+    return LU @ np.diag(2.0 * zeta * omega) @ LU.T
+
+
+def stiffness_matrix(translational: float, rotational: float, normal: float = None):
+    """Diagonal stiffness of y = (Phi, x) = (normal, 2 tangents, 3 rotations); with
+    `normal` None only the 5x5 block of x."""
+    diag = [translational, translational, rotational, rotational, rotational]
+    if normal is not None:
+        diag = [normal] + diag
+    return np.diag(diag)
+
+
+# --- Seed eq. (3)-(6): impedance and the conventional force loop. ----------------------------
+
+def impedance_wrench(K: np.ndarray, D: np.ndarray, y_err, ydot_err) -> np.ndarray:
+    """Eq. (4): F_imp = -dV/dy - D ydot, with V = 1/2 y_err^T K y_err and the velocity error
+    with respect to the desired motion."""
+    return -K @ y_err - D @ ydot_err
+
+
+def conventional_force(F_des: float, F_err: float, F_err_dot: float, F_err_int: float,
+                       kp: float, kd: float, ki: float) -> float:
+    """Eq. (6): F^des - K_fp F_err - K_fd dF_err/dt - K_fi int F_err, F_err = F^ext - F^des."""
+    return F_des - kp * F_err - kd * F_err_dot - ki * F_err_int
+
+
+def task_torque(g: np.ndarray, J_bar: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Eq. (3), (5) and (15): tau = g + J_bar^T F for a generalized force F in (Phi, x, v)."""
+    return g + J_bar.T @ F
+
+
+# --- Seed eq. (14)-(19): the hybrid force-impedance law. ---------------------------------------
+
+def motion_force(M_x, C_x, K_x, D_x, xdd_des, xd_des, x_err, xd_err) -> np.ndarray:
+    """Eq. (16): F_x^ctrl = M_x xdd_des + C_x xd_des - K_x x_err - D_x xd_err."""
+    return M_x @ xdd_des + C_x @ xd_des - K_x @ x_err - D_x @ xd_err
+
+
+def nullspace_force(q_v: float, q_v_des: float, v: float, k: float, d: float) -> float:
+    """Footnote 5: F_v^ctrl = -k (q_v - q_v,d) - d v."""
+    return -k * (q_v - q_v_des) - d * v
+
+
+def predicted_constraint_force(terms: RobotTerms, ts: TaskSpace, tau: np.ndarray,
+                               F_ext: np.ndarray) -> float:
+    """Eq. (14): the constraint force F_Phi^ext of a rigid contact under the torque tau, with
+    the external forces F_ext = (., F_x^ext, F_v^ext) in the free directions."""
+    J_Phi, Lam = ts.J_Phi, ts.Lambda_Phi
+    free = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T @ F_ext[I_V:I_V + 1]
+    value = (Lam * J_Phi @ ts.M_inv @ (tau - terms.g - terms.C @ terms.qdot)
+             + Lam * ts.Jdot_Phi @ terms.qdot
+             - Lam * J_Phi @ ts.M_inv @ free)
+    return value.item()
+
+
+def hybrid_constraint_force(terms: RobotTerms, ts: TaskSpace, F_des: float, F_x: np.ndarray,
+                            F_v: float, F_ext: np.ndarray, velocity_coupling: bool = True,
+                            external_force_coupling: bool = True) -> float:
+    """Eq. (19): the control force F_Phi^ctrl that makes (14) equal F^des(t), eq. (18).
+
+    `velocity_coupling=False` sets qdot = 0 in the last term (the seed's ablation of
+    Simulation 1); `external_force_coupling=False` drops the third term."""
+    J_Phi, Lam, M_inv = ts.J_Phi, ts.Lambda_Phi, ts.M_inv
+    coupling_ctrl = ts.J_x.T @ F_x + ts.J_v.T[:, 0] * F_v
+    value = F_des - Lam * (J_Phi @ M_inv @ coupling_ctrl).item()
+    if external_force_coupling:
+        coupling_ext = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T[:, 0] * F_ext[I_V]
+        value += Lam * (J_Phi @ M_inv @ coupling_ext).item()
+    if velocity_coupling:
+        value += Lam * ((J_Phi @ M_inv @ terms.C - ts.Jdot_Phi) @ terms.qdot).item()
+    return value
+
+
+def force_pi(F_meas: float, F_des: float, integral: float, kp: float, ki: float) -> float:
+    """Eq. (20): F_PI = -k_P (F_Phi^ext - F^des) - k_I int (F_Phi^ext - F^des) dt."""
+    return -kp * (F_meas - F_des) - ki * integral
+
+
+# --- Whole controllers on one tick. ------------------------------------------------------------
+
+@dc.dataclass
+class ImpedanceSettings:
+    K_x: np.ndarray  # (5, 5)
+    damping_ratio: float
+    nullspace_joint: int  # 0-based
+    q_v_des: float
+    nullspace_stiffness: float
+    nullspace_damping: float
+
+
+def nullspace_term(terms: RobotTerms, ts: TaskSpace, s: ImpedanceSettings) -> float:
+    v = (ts.J_v @ terms.qdot).item()
+    return nullspace_force(terms.q[s.nullspace_joint], s.q_v_des, v, s.nullspace_stiffness,
+                           s.nullspace_damping)
+
+
+def hybrid_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion, F_des: float,
+                  F_ext: np.ndarray, F_pi: float, s: ImpedanceSettings,
+                  velocity_coupling: bool = True, external_force_coupling: bool = True):
+    """Eq. (15) with (16), footnote 5 and (19) (+ (20) through F_pi); returns
+    (tau, F_ctrl) with F_ctrl = (F_Phi, F_x, F_v)^ctrl."""
+    e = task_errors(terms, ts, desired)
+    D_x = modal_damping(ts.M_x, s.K_x, s.damping_ratio)
+    F_x = motion_force(ts.M_x, ts.C_x, s.K_x, D_x, e.yddot_des[1:], e.ydot_des[1:],
+                       e.y_err[1:], e.ydot_err[1:])
+    F_v = nullspace_term(terms, ts, s)
+    F_Phi = hybrid_constraint_force(terms, ts, F_des, F_x, F_v, F_ext, velocity_coupling,
+                                    external_force_coupling) + F_pi
+    F_ctrl = np.concatenate([[F_Phi], F_x, [F_v]])
+    return task_torque(terms.g, ts.J_bar, F_ctrl), F_ctrl
+
+
+def impedance_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion,
+                     normal_stiffness: float, F_normal: float, s: ImpedanceSettings):
+    """Eq. (3)-(5) in the surface frame: a 6-D spring-damper (stiffness `normal_stiffness`
+    along the normal, K_x in the free directions, modal damping with the task inertia
+    Lambda_y) plus the normal force `F_normal` (eq. (5)/(6)), and the null-space term.
+    Gravity compensation only; returns (tau, F_ctrl)."""
+    e = task_errors(terms, ts, desired)
+    K = np.zeros((NUM_TASK, NUM_TASK))
+    K[I_PHI, I_PHI] = normal_stiffness
+    K[1:, 1:] = s.K_x
+    D = modal_damping(ts.Lambda_y, K, s.damping_ratio)
+    F_y = impedance_wrench(K, D, e.y_err, e.ydot_err)
+    F_y[I_PHI] += F_normal
+    F_ctrl = np.concatenate([F_y, [nullspace_term(terms, ts, s)]])
+    return task_torque(terms.g, ts.J_bar, F_ctrl), F_ctrl

@@ -1,0 +1,235 @@
+"""The controllers as LeafSystems: thin wrappers that read ports and call control_laws.
+
+All three share one structure (`TaskSpaceController`): a discrete update at the controller
+rate computes the joint torque from the sampled inputs and stores it as discrete state, which
+the `actuation` output holds between ticks (a zero-order hold). The controller's own model of
+the arm (a MultibodyPlant context and its autodiff twin) lives in a cache entry that depends
+only on `estimated_state`, so cloned contexts (parameter sweeps) never share it.
+
+Common ports:
+
+.. pydrake_system::
+
+    name: TaskSpaceController
+    input_ports:
+    - estimated_state
+    - desired_motion
+    - desired_force
+    - measured_wrench
+    - force_feedback (HybridForceImpedanceController only)
+    output_ports:
+    - actuation
+    - diagnostics
+    - external_task_force
+
+- `estimated_state` (14): [q; qdot] of the arm.
+- `desired_motion` (24): `DesiredMotion.to_vector()` of the desired TCP motion.
+- `desired_force` (1): F^des(t) [N], pushed into the surface.
+- `measured_wrench` (6): [m; f] exerted on the tool at the TCP by the environment, world frame.
+- `force_feedback` (1): the PI term F_PI of eq. (20), added to F_Phi^ctrl.
+- `actuation` (7): the commanded joint torque [Nm].
+- `diagnostics` (`DIAGNOSTICS`): per tick cond(J_bar), F_Phi^ctrl, the rigid-contact force
+  (14) predicted for the commanded torque, and phi(p_TCP).
+- `external_task_force` (7): (F_Phi, F_x, F_v)^ext of eq. (12) from `measured_wrench`; it
+  feeds the PI loop of eq. (20).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from . import control_laws as law
+from .arm import NUM_JOINTS, ArmDynamics, RobotTerms
+from .control_laws import DesiredMotion, ImpedanceSettings
+from .surfaces import Surface
+from .task_space import TaskSpace, compute_task_space, external_task_forces
+
+DIAGNOSTICS = ("jbar_condition", "F_Phi_ctrl", "F_Phi_predicted", "phi")
+
+
+class SingularityError(RuntimeError):
+    """J_bar became too ill-conditioned and the scenario asked to stop."""
+
+
+@dc.dataclass
+class _ModelScratch:
+    """The controller's model contexts and the terms computed from them at one state."""
+
+    context: object
+    context_ad: object
+    terms: RobotTerms = None
+    task_space: TaskSpace = None
+
+
+class TaskSpaceController(LeafSystem):
+    """Base of the three controllers: ports, the model cache and the periodic update.
+
+    Subclasses implement `_control(context, terms, ts, desired, F_des, F_ext)` returning
+    (tau, F_ctrl) and may declare more state."""
+
+    def __init__(self, dynamics: ArmDynamics, surface: Surface, settings: ImpedanceSettings,
+                 period: float, max_condition: float = 1e4, stop_on_singularity: bool = False):
+        super().__init__()
+        self._dynamics = dynamics
+        self._surface = surface
+        self._settings = settings
+        self._period = period
+        self._max_condition = max_condition
+        self._stop_on_singularity = stop_on_singularity
+        n = NUM_JOINTS
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._motion_port = self.DeclareVectorInputPort("desired_motion", DesiredMotion.SIZE)
+        self._force_port = self.DeclareVectorInputPort("desired_force", 1)
+        self._wrench_port = self.DeclareVectorInputPort("measured_wrench", 6)
+
+        self._model_cache = self.DeclareCacheEntry(
+            description="controller model at the estimated state",
+            value_producer=ValueProducer(allocate=self._allocate_scratch,
+                                         calc=self._calc_scratch),
+            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
+
+        self._tau_index = self.DeclareDiscreteState(n)
+        self._diag_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
+        # The first torque is computed at initialization from the initial state (so the
+        # plant never steps with an unset command), then every period.
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, period, self._update)
+        self.DeclareStateOutputPort("actuation", self._tau_index)
+        self.DeclareStateOutputPort("diagnostics", self._diag_index)
+        self.DeclareVectorOutputPort(
+            "external_task_force", BasicVector(n), self._calc_external_task_force,
+            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index()),
+                                   self.input_port_ticket(self._wrench_port.get_index())})
+
+    # --- The model cache. ----------------------------------------------------------------------
+
+    def _allocate_scratch(self):
+        return AbstractValue.Make(_ModelScratch(*self._dynamics.create_contexts()))
+
+    def _calc_scratch(self, context, abstract_value):
+        scratch = abstract_value.get_mutable_value()
+        x = self._state_port.Eval(context)
+        n = NUM_JOINTS
+        if not np.all(np.isfinite(x)):
+            raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
+        scratch.terms = self._dynamics.evaluate(scratch.context, scratch.context_ad, x[:n],
+                                                x[n:])
+        scratch.task_space = compute_task_space(
+            scratch.terms, self._surface, self._settings.nullspace_joint, self._max_condition)
+
+    def model(self, context) -> _ModelScratch:
+        """The terms and task space at the current `estimated_state`."""
+        return self._model_cache.Eval(context)
+
+    # --- Ports. --------------------------------------------------------------------------------
+
+    def _external_forces(self, context, scratch: _ModelScratch) -> np.ndarray:
+        wrench = self._wrench_port.Eval(context)
+        return external_task_forces(scratch.task_space, scratch.terms.J.T @ wrench)
+
+    def _calc_external_task_force(self, context, output):
+        output.SetFromVector(self._external_forces(context, self.model(context)))
+
+    def _update(self, context, discrete_state):
+        scratch = self.model(context)
+        terms, ts = scratch.terms, scratch.task_space
+        if ts.condition > self._max_condition and self._stop_on_singularity:
+            raise SingularityError(
+                f"{self.get_name()}: cond(J_bar) = {ts.condition:.3g} exceeds "
+                f"max_jbar_condition = {self._max_condition:.3g} at t = {context.get_time():.4f}"
+                f" s, q = {np.round(terms.q, 4)}")
+        desired = DesiredMotion.from_vector(self._motion_port.Eval(context))
+        F_des = float(self._force_port.Eval(context)[0])
+        F_ext = self._external_forces(context, scratch)
+        tau, F_ctrl = self._control(context, discrete_state, terms, ts, desired, F_des, F_ext)
+        if not np.all(np.isfinite(tau)):
+            raise FloatingPointError(
+                f"{self.get_name()}: non-finite torque at t = {context.get_time():.4f} s "
+                f"(cond(J_bar) = {ts.condition:.3g}): {tau}")
+        predicted = law.predicted_constraint_force(terms, ts, tau, F_ext)
+        discrete_state.set_value(self._tau_index, tau)
+        discrete_state.set_value(self._diag_index,
+                                 [ts.condition, F_ctrl[0], predicted, ts.phi])
+
+    def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
+        raise NotImplementedError
+
+
+class CartesianImpedanceController(TaskSpaceController):
+    """Gravity-compensated Cartesian impedance, seed eq. (3)-(4), stiff along the normal too:
+    it closes contact by a set-point below the surface."""
+
+    def __init__(self, dynamics, surface, settings, period, normal_stiffness: float, **kwargs):
+        super().__init__(dynamics, surface, settings, period, **kwargs)
+        self._normal_stiffness = normal_stiffness
+
+    def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
+        return law.impedance_torque(terms, ts, desired, self._normal_stiffness, 0.0,
+                                    self._settings)
+
+
+class GravityCompensationController(TaskSpaceController):
+    """tau = g(q): eq. (3) with no impedance force."""
+
+    def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
+        return terms.g.copy(), np.zeros(NUM_JOINTS)
+
+
+class HybridForceImpedanceController(TaskSpaceController):
+    """The seed's hybrid force-impedance controller, eq. (15)-(19); the optional PI term (20)
+    arrives on `force_feedback` from a `ForcePIController`."""
+
+    def __init__(self, dynamics, surface, settings, period, velocity_coupling: bool = True,
+                 external_force_coupling: bool = True, **kwargs):
+        super().__init__(dynamics, surface, settings, period, **kwargs)
+        self._velocity_coupling = velocity_coupling
+        self._external_force_coupling = external_force_coupling
+        self._feedback_port = self.DeclareVectorInputPort("force_feedback", 1)
+
+    def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
+        F_pi = float(self._feedback_port.Eval(context)[0])
+        return law.hybrid_torque(terms, ts, desired, F_des, F_ext, F_pi, self._settings,
+                                 self._velocity_coupling, self._external_force_coupling)
+
+
+@dc.dataclass
+class ForceLoopGains:
+    kp: float
+    ki: float
+    kd: float
+    derivative_cutoff_hz: float
+    integral_limit: float
+
+
+class ConventionalController(TaskSpaceController):
+    """The baseline of the seed, eq. (3)-(6): Cartesian impedance with zero stiffness along
+    the normal plus an explicit PID force loop on the measured normal force (the derivative
+    acts on a first-order low-passed force). Gravity compensation only: no inertia,
+    Coriolis or coupling compensation.
+
+    Extra discrete state: [integral of the force error, low-passed force error]."""
+
+    def __init__(self, dynamics, surface, settings, period, force_loop: ForceLoopGains,
+                 **kwargs):
+        super().__init__(dynamics, surface, settings, period, **kwargs)
+        self._loop = force_loop
+        # Discrete first-order low-pass, exact for a held input: y += (1 - e^{-w T})(u - y).
+        self._alpha = 1.0 - np.exp(-2.0 * np.pi * force_loop.derivative_cutoff_hz * period)
+        self._loop_index = self.DeclareDiscreteState(2)
+
+    def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
+        integral, filtered = context.get_discrete_state(self._loop_index).get_value()
+        F_err = F_ext[0] - F_des
+        filtered_next = filtered + self._alpha * (F_err - filtered)
+        F_err_dot = (filtered_next - filtered) / self._period
+        g = self._loop
+        integral_next = integral + F_err * self._period
+        if g.ki > 0.0:  # anti-windup: |K_fi * integral| <= integral_limit
+            integral_next = np.clip(integral_next, -g.integral_limit / g.ki,
+                                    g.integral_limit / g.ki)
+        F_normal = law.conventional_force(F_des, F_err, F_err_dot, integral_next, g.kp, g.kd,
+                                          g.ki)
+        discrete_state.set_value(self._loop_index, [integral_next, filtered_next])
+        return law.impedance_torque(terms, ts, desired, 0.0, F_normal, self._settings)

@@ -1,0 +1,478 @@
+"""Scenarios: one typed description of a whole diagram, read from YAML.
+
+A scenario names the robot and tool models, the surface (a tagged union: `!Plane` or
+`!Cylinder`), the controller (a tagged union: `!HybridForceImpedance`, `!Conventional`,
+`!CartesianImpedance`, `!GravityCompensation`), the desired motion (an optional approach, then a path on the surface), the
+desired force, the rates and the plant/contact settings (Drake's own `MultibodyPlantConfig`).
+
+Files are read with `pydrake.common.yaml.yaml_load_typed`; before that, `load_scenario` walks
+the YAML against the dataclasses so that an unknown key, a wrong type or a missing file is
+reported with the file name and the full key path. `validate_scenario` then checks ranges, so
+every user error stops before a simulation starts.
+"""
+
+
+import dataclasses as dc
+import math
+import typing
+from pathlib import Path
+
+import yaml
+from pydrake.common.schema import Transform
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message names the file, the field and what is allowed."""
+
+
+def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
+    return yaml_load_typed(
+        schema=Transform,
+        data=f"translation: {list(xyz)}\nrotation: !Rpy {{deg: {list(rpy_deg)}}}",
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Robot and surfaces.
+
+
+@dc.dataclass
+class Robot:
+    """The arm, its tool, and where it starts."""
+
+    arm_model: str = "package://hfic_drake/kuka_lwr4plus.sdf"
+    tool_model: str = "package://hfic_drake/polishing_tool.sdf"
+    # Initial joint angles [deg]; also the seed of the inverse kinematics that places the TCP
+    # on the path start when the scenario has no approach, and the null-space preference.
+    q0_deg: list[float] = dc.field(
+        default_factory=lambda: [0.0, -30.0, 0.0, 90.0, 0.0, -60.0, 0.0])
+    # B_theta / B: the joint torque controller shapes the motor inertia B = N^2 J_m of the
+    # model file down to B_theta, which the rigid-joint plant carries as reflected inertia.
+    motor_inertia_scale: float = 0.25
+
+
+@dc.dataclass
+class ControllerModel:
+    """How the controllers' model of the arm differs from the simulated arm (robustness
+    studies); the defaults make it exact."""
+
+    tool_mass_scale: float = 1.0  # the model's tool mass (and inertia) / the true one
+
+
+@dc.dataclass
+class Plane:
+    """A flat table: the plane is the top face of the model's `surface` box."""
+
+    model: str = "package://hfic_drake/table.sdf"
+    # Pose of the model frame (on the top face, z = outward normal) in the world.
+    X_WS: Transform = dc.field(default_factory=lambda: _transform([0.55, 0.0, 0.25]))
+
+
+@dc.dataclass
+class Cylinder:
+    """A horizontal cylinder: the model's `surface` cylinder; its axis is the model's x."""
+
+    model: str = "package://hfic_drake/cylinder.sdf"
+    # Pose of the model frame (on the axis at mid-length) in the world.
+    X_WS: Transform = dc.field(default_factory=lambda: _transform([0.55, 0.0, 0.15]))
+
+
+Surface = Plane | Cylinder
+
+
+# ---------------------------------------------------------------------------------------------
+# Controllers.
+
+
+@dc.dataclass
+class ImpedanceGains:
+    """Cartesian impedance of the free directions (seed Table I, experiment column)."""
+
+    translational_stiffness: float = 1500.0  # [N/m]
+    rotational_stiffness: float = 300.0  # [Nm/rad]
+    damping_ratio: float = 0.7  # modal damping ratio, double diagonalization
+    # Null space (seed footnote 5): joint impedance of the redundant coordinate q_v.
+    nullspace_joint: int = 3  # 1-based joint number that parametrizes the self-motion
+    nullspace_stiffness: float = 20.0  # [Nm/rad]
+    nullspace_damping: float = 5.0  # [Nm s/rad]
+
+
+@dc.dataclass
+class CartesianImpedance:
+    """Gravity-compensated Cartesian impedance, seed eq. (3)-(4), stiff in all 6 directions.
+
+    Closes contact by a set-point below the surface (the approach's `depth`)."""
+
+    gains: ImpedanceGains = dc.field(default_factory=ImpedanceGains)
+    normal_stiffness: float = 1500.0  # [N/m] along the surface normal
+
+
+@dc.dataclass
+class ForcePI:
+    """Optional PI force loop on the constraint force, seed eq. (20); zero gains = off."""
+
+    kp: float = 0.0  # [-]
+    ki: float = 0.0  # [1/s]
+    integral_limit: float = 20.0  # [N] anti-windup clamp of ki * integral
+    contact_threshold: float = 1.0  # [N] below this measured force the integrator resets
+
+
+@dc.dataclass
+class HybridForceImpedance:
+    """The seed's hybrid force-impedance controller, eq. (15)-(19), plus (20)."""
+
+    gains: ImpedanceGains = dc.field(default_factory=ImpedanceGains)
+    force_pi: ForcePI = dc.field(default_factory=ForcePI)
+    # Ablations of eq. (19): the velocity coupling Lambda (J M^-1 C - Jdot) qdot, and the
+    # coupling with the external forces of the free directions.
+    velocity_coupling: bool = True
+    external_force_coupling: bool = True
+
+
+@dc.dataclass
+class Conventional:
+    """The baseline: Cartesian impedance with zero normal stiffness plus an explicit force
+    PID loop, seed eq. (3)-(6); gravity compensation only."""
+
+    gains: ImpedanceGains = dc.field(default_factory=ImpedanceGains)
+    kp: float = 0.0  # [-] K_fp
+    ki: float = 0.0  # [1/s] K_fi
+    kd: float = 0.0  # [s] K_fd, on the low-passed force error
+    derivative_cutoff_hz: float = 20.0  # low-pass of the force before differentiation
+    integral_limit: float = 20.0  # [N] anti-windup clamp of ki * integral
+
+
+@dc.dataclass
+class GravityCompensation:
+    """tau = g(q) only (eq. (3) with F_imp = 0): the arm floats."""
+
+
+Controller = HybridForceImpedance | Conventional | CartesianImpedance | GravityCompensation
+
+
+# ---------------------------------------------------------------------------------------------
+# Desired motion and force.
+
+
+@dc.dataclass
+class Approach:
+    """From the initial TCP pose to the path start, `depth` below the surface, minimum jerk."""
+
+    duration: float = 1.5  # [s]
+    depth: float = 0.005  # [m] set-point below the surface (closes contact under impedance)
+    hold: float = 0.5  # [s] dwell at the path start before the path begins
+
+
+@dc.dataclass
+class Hold:
+    """Stay at a point of the surface."""
+
+    uv: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])  # surface coordinates
+
+
+@dc.dataclass
+class Circle:
+    """A circle in the surface coordinates (u, v), run at constant speed between smooth ramps."""
+
+    center_uv: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])  # [m, m]
+    radius: float = 0.08  # [m]
+    peak_speed: float = 0.5  # [m/s] TCP speed on the circle
+    revolutions: float = 3.0
+    ramp_time: float = 0.5  # [s] smooth speed-up and slow-down
+
+
+SurfacePath = Hold | Circle
+
+
+@dc.dataclass
+class ConstantForce:
+    """A constant F^des, reached by a minimum-jerk ramp from zero once the path's start
+    point is reached (at t = 0 without an approach, else at the end of the approach)."""
+
+    value: float = 10.0  # [N] pushed into the surface
+    ramp_time: float = 0.2  # [s]
+
+
+@dc.dataclass
+class ForceSteps:
+    """F^des(t) moving between levels: from 0 to values[0] at the path's start point (as
+    ConstantForce), then to values[i] at times[i] (seconds after the path begins), each move a
+    minimum-jerk ramp of ramp_time."""
+
+    values: list[float] = dc.field(default_factory=lambda: [10.0, 5.0])  # [N]
+    times: list[float] = dc.field(default_factory=lambda: [1.0])  # [s] after the path start
+    ramp_time: float = 0.2  # [s]
+
+
+DesiredForce = ConstantForce | ForceSteps
+
+
+# ---------------------------------------------------------------------------------------------
+# The whole scenario.
+
+
+@dc.dataclass
+class Scenario:
+    """Everything needed to build and run one diagram."""
+
+    robot: Robot = dc.field(default_factory=Robot)
+    controller_model: ControllerModel = dc.field(default_factory=ControllerModel)
+    surface: Surface = dc.field(default_factory=Plane)
+    controller: Controller = dc.field(default_factory=HybridForceImpedance)
+    # None: the robot starts on the surface at the path start (inverse kinematics from q0)
+    # and the path begins after `settle_time`.
+    approach: Approach | None = dc.field(default_factory=Approach)
+    settle_time: float = 0.3  # [s]
+    path: SurfacePath = dc.field(default_factory=Hold)
+    desired_force: DesiredForce = dc.field(default_factory=ConstantForce)
+    duration: float = 3.0  # [s] simulated time
+    controller_rate: float = 1000.0  # [Hz] seed Sec. IV
+    torque_loop_rate: float = 3000.0  # [Hz] seed Sec. IV; also the plant's step
+    log_rate: float = 1000.0  # [Hz]
+    # Drake's plant settings; time_step is overwritten by 1 / torque_loop_rate.
+    plant_config: MultibodyPlantConfig = dc.field(
+        default_factory=lambda: MultibodyPlantConfig(
+            discrete_contact_approximation="lagged",
+            contact_model="hydroelastic_with_fallback",
+        ))
+    # Stop with an error when cond(J_bar) exceeds this; otherwise a damped inverse is used.
+    max_jbar_condition: float = 1.0e4
+    stop_on_singularity: bool = False
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading and checking.
+
+
+class _TaggedLoader(yaml.SafeLoader):
+    """Reads `!Tag {...}` nodes as (tag, value) pairs so the schema walk can report them."""
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        value = loader.construct_mapping(node, deep=True)
+    elif isinstance(node, yaml.SequenceNode):
+        value = loader.construct_sequence(node, deep=True)
+    else:
+        value = loader.construct_scalar(node)
+    return _Tagged(tag_suffix, value)
+
+
+@dc.dataclass
+class _Tagged:
+    tag: str
+    value: object
+
+
+_TaggedLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def _type_name(t) -> str:
+    return getattr(t, "__name__", str(t))
+
+
+def _check_node(node, schema, where: str, source: str) -> None:
+    """Raises ScenarioError when `node` (plain YAML data) does not fit `schema`."""
+    origin = typing.get_origin(schema)
+    args = typing.get_args(schema)
+    if origin in (typing.Union, __import__("types").UnionType):
+        options = [a for a in args if a is not type(None)]
+        if node is None and type(None) in args:
+            return
+        classes = [a for a in options if dc.is_dataclass(a)]
+        if classes:
+            if isinstance(node, _Tagged):
+                match = [c for c in classes if c.__name__ == node.tag]
+                if not match:
+                    raise ScenarioError(
+                        f"{source}: '{where}' has the unknown tag !{node.tag}; allowed: "
+                        + ", ".join(f"!{c.__name__}" for c in classes))
+                _check_node(node.value or {}, match[0], where, source)
+                return
+            if len(classes) > 1 and node is not None:
+                raise ScenarioError(
+                    f"{source}: '{where}' needs a tag to choose its kind, one of "
+                    + ", ".join(f"!{c.__name__}" for c in classes))
+            _check_node(node, classes[0], where, source)
+            return
+        _check_node(node, options[0], where, source)
+        return
+    if isinstance(node, _Tagged):
+        if schema is Transform or _type_name(schema) == "Rotation":
+            return  # Drake's own schema types carry their own tags (!Rpy, ...).
+        raise ScenarioError(f"{source}: '{where}' does not take a tag (!{node.tag})")
+    if dc.is_dataclass(schema):
+        if node is None:
+            return
+        if not isinstance(node, dict):
+            raise ScenarioError(
+                f"{source}: '{where}' must be a mapping of {schema.__name__} fields, "
+                f"got {node!r}")
+        fields = {f.name: f for f in dc.fields(schema)}
+        hints = typing.get_type_hints(schema)
+        for key, value in node.items():
+            path = f"{where}.{key}" if where else str(key)
+            if key not in fields:
+                raise ScenarioError(
+                    f"{source}: unknown key '{path}'; {schema.__name__} takes: "
+                    + ", ".join(fields))
+            _check_node(value, hints[key], path, source)
+        return
+    if schema is Transform or _type_name(schema) == "Transform":
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{source}: '{where}' must be a Transform mapping")
+        return
+    if origin is list:
+        if not isinstance(node, list):
+            raise ScenarioError(f"{source}: '{where}' must be a list, got {node!r}")
+        for i, item in enumerate(node):
+            _check_node(item, args[0], f"{where}[{i}]", source)
+        return
+    if schema is bool:
+        if not isinstance(node, bool):
+            raise ScenarioError(f"{source}: '{where}' must be true or false, got {node!r}")
+        return
+    if schema in (float, int):
+        if isinstance(node, bool) or not isinstance(node, (int, float)):
+            raise ScenarioError(
+                f"{source}: '{where}' must be a number ({schema.__name__}), got {node!r}")
+        if schema is int and isinstance(node, float) and not node.is_integer():
+            raise ScenarioError(f"{source}: '{where}' must be an integer, got {node!r}")
+        return
+    if schema is str:
+        if not isinstance(node, str):
+            raise ScenarioError(f"{source}: '{where}' must be a string, got {node!r}")
+        return
+    if hasattr(schema, "__fields__"):  # Drake's own config types, e.g. MultibodyPlantConfig.
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{source}: '{where}' must be a mapping of "
+                                f"{schema.__name__} fields, got {node!r}")
+        fields = {f.name: f.type for f in schema.__fields__}
+        for key, value in node.items():
+            path = f"{where}.{key}"
+            if key not in fields:
+                raise ScenarioError(
+                    f"{source}: unknown key '{path}'; {schema.__name__} takes: "
+                    + ", ".join(fields))
+            _check_node(value, fields[key], path, source)
+
+
+def _parse_text(text: str, source: str, defaults: Scenario) -> Scenario:
+    try:
+        data = yaml.load(text, Loader=_TaggedLoader)
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{source}: not valid YAML: {e}") from None
+    if data is None:
+        return defaults
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a mapping of Scenario fields")
+    _check_node(data, Scenario, "", source)
+    try:
+        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults,
+                               allow_schema_with_no_yaml=True)
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise ScenarioError(f"{source}: {e}") from None
+
+
+def load_scenario(path: str | Path | None = None, scenario_text: str = "") -> Scenario:
+    """Reads a scenario file (or the defaults when `path` is None), then applies
+    `scenario_text` (YAML) on top, and checks the result."""
+    scenario = Scenario()
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise ScenarioError(f"{path}: no such scenario file")
+        scenario = _parse_text(path.read_text(), str(path), scenario)
+    if scenario_text:
+        scenario = _parse_text(scenario_text, "--scenario-text", scenario)
+    validate_scenario(scenario, str(path) if path is not None else "scenario")
+    return scenario
+
+
+def _require(source: str, field: str, value: float, low: float, high: float,
+             low_open: bool = False) -> None:
+    ok = (low < value if low_open else low <= value) and value <= high
+    if not (ok and math.isfinite(value)):
+        bracket = "(" if low_open else "["
+        raise ScenarioError(
+            f"{source}: '{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}]")
+
+
+def _validate_gains(source: str, where: str, g: ImpedanceGains) -> None:
+    _require(source, f"{where}.translational_stiffness", g.translational_stiffness, 0.0, 1e5, True)
+    _require(source, f"{where}.rotational_stiffness", g.rotational_stiffness, 0.0, 1e4, True)
+    _require(source, f"{where}.damping_ratio", g.damping_ratio, 0.0, 2.0, True)
+    _require(source, f"{where}.nullspace_joint", g.nullspace_joint, 1, 7)
+    _require(source, f"{where}.nullspace_stiffness", g.nullspace_stiffness, 0.0, 1e4)
+    _require(source, f"{where}.nullspace_damping", g.nullspace_damping, 0.0, 1e3)
+
+
+def validate_scenario(s: Scenario, source: str = "scenario") -> None:
+    """Range checks of every number a user sets; raises ScenarioError naming the field."""
+    if len(s.robot.q0_deg) != 7:
+        raise ScenarioError(f"{source}: 'robot.q0_deg' needs 7 joint angles, got "
+                            f"{len(s.robot.q0_deg)}")
+    _require(source, "robot.motor_inertia_scale", s.robot.motor_inertia_scale, 0.0, 1.0)
+    _require(source, "duration", s.duration, 0.0, 600.0, True)
+    _require(source, "controller_rate", s.controller_rate, 100.0, 10000.0)
+    _require(source, "torque_loop_rate", s.torque_loop_rate, 100.0, 20000.0)
+    ratio = s.torque_loop_rate / s.controller_rate
+    if abs(ratio - round(ratio)) > 1e-9:
+        raise ScenarioError(
+            f"{source}: 'torque_loop_rate' ({s.torque_loop_rate}) must be an integer multiple "
+            f"of 'controller_rate' ({s.controller_rate})")
+    _require(source, "log_rate", s.log_rate, 1.0, s.torque_loop_rate)
+    _require(source, "max_jbar_condition", s.max_jbar_condition, 10.0, 1e12)
+    _require(source, "controller_model.tool_mass_scale", s.controller_model.tool_mass_scale,
+             0.0, 10.0, True)
+    c = s.controller
+    if not isinstance(c, GravityCompensation):
+        _validate_gains(source, "controller.gains", c.gains)
+    if isinstance(c, CartesianImpedance):
+        _require(source, "controller.normal_stiffness", c.normal_stiffness, 0.0, 1e5, True)
+    elif isinstance(c, HybridForceImpedance):
+        _require(source, "controller.force_pi.kp", c.force_pi.kp, 0.0, 10.0)
+        _require(source, "controller.force_pi.ki", c.force_pi.ki, 0.0, 1000.0)
+        _require(source, "controller.force_pi.integral_limit", c.force_pi.integral_limit,
+                 0.0, 1000.0)
+        _require(source, "controller.force_pi.contact_threshold",
+                 c.force_pi.contact_threshold, 0.0, 100.0)
+    elif isinstance(c, Conventional):
+        _require(source, "controller.kp", c.kp, 0.0, 10.0)
+        _require(source, "controller.ki", c.ki, 0.0, 1000.0)
+        _require(source, "controller.kd", c.kd, 0.0, 1.0)
+        _require(source, "controller.derivative_cutoff_hz", c.derivative_cutoff_hz,
+                 0.1, s.controller_rate / 2, True)
+        _require(source, "controller.integral_limit", c.integral_limit, 0.0, 1000.0)
+    if s.approach is not None:
+        _require(source, "approach.duration", s.approach.duration, 0.05, 60.0)
+        _require(source, "approach.depth", s.approach.depth, 0.0, 0.05)
+        _require(source, "approach.hold", s.approach.hold, 0.0, 60.0)
+    p = s.path
+    if isinstance(p, Hold):
+        if len(p.uv) != 2:
+            raise ScenarioError(f"{source}: 'path.uv' needs 2 surface coordinates")
+    elif isinstance(p, Circle):
+        if len(p.center_uv) != 2:
+            raise ScenarioError(f"{source}: 'path.center_uv' needs 2 surface coordinates")
+        _require(source, "path.radius", p.radius, 0.0, 0.5, True)
+        _require(source, "path.peak_speed", p.peak_speed, 0.0, 5.0, True)
+        _require(source, "path.revolutions", p.revolutions, 0.0, 1000.0, True)
+        _require(source, "path.ramp_time", p.ramp_time, 0.01, 60.0)
+    _require(source, "settle_time", s.settle_time, 0.0, 60.0)
+    f = s.desired_force
+    _require(source, "desired_force.ramp_time", f.ramp_time, 0.0, 60.0)
+    if isinstance(f, ConstantForce):
+        _require(source, "desired_force.value", f.value, 0.0, 200.0)
+    else:
+        if len(f.values) != len(f.times) + 1:
+            raise ScenarioError(f"{source}: 'desired_force' needs one more value than times, "
+                                f"got {len(f.values)} values and {len(f.times)} times")
+        for i, value in enumerate(f.values):
+            _require(source, f"desired_force.values[{i}]", value, 0.0, 200.0)
+        if any(b - a < f.ramp_time for a, b in zip(f.times, f.times[1:])) or \
+                any(t < 0.0 for t in f.times):
+            raise ScenarioError(f"{source}: 'desired_force.times' must be >= 0 and at least "
+                                f"ramp_time ({f.ramp_time} s) apart, got {f.times}")

@@ -1,0 +1,152 @@
+"""Running a scenario: `simulate` returns a `SimulationResult` of numpy logs.
+
+The result is self-contained (it carries the scenario YAML and the surface-frame quantities
+computed from the logs), saves to and loads from a single `.npz` file, and is what the
+metrics, the CLI and the notebooks read.
+"""
+
+import dataclasses as dc
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
+from pydrake.systems.analysis import Simulator
+
+from .arm import NUM_JOINTS
+from .builder import Station, build_diagram
+from .scenario import Scenario
+
+_CHUNK = 0.05  # [s] of simulated time between progress updates
+_PROGRESS_AFTER = 2.0  # [s] of wall time before a progress bar appears
+
+
+@dc.dataclass
+class SimulationResult:
+    """Logs at the scenario's log rate (arrays have the sample index first)."""
+
+    scenario_yaml: str
+    controller: str  # the controller's class name
+    t: np.ndarray  # (N,) [s]
+    q: np.ndarray  # (N, 7) [rad]
+    v: np.ndarray  # (N, 7) [rad/s]
+    tau_commanded: np.ndarray  # (N, 7) controller output [Nm]
+    tau_applied: np.ndarray  # (N, 7) after the torque limits [Nm]
+    p_tcp: np.ndarray  # (N, 3) TCP position, world [m]
+    R_tcp: np.ndarray  # (N, 3, 3) TCP orientation, world
+    V_tcp: np.ndarray  # (N, 6) TCP twist [omega; v], world
+    contact_wrench: np.ndarray  # (N, 6) [m; f] on the tool at the TCP from the plant [Nm, N]
+    normal_force: np.ndarray  # (N,) force pressed into the surface, along -n [N]
+    phi: np.ndarray  # (N,) signed distance TCP -> surface (negative: pad compressed) [m]
+    surface_uv: np.ndarray  # (N, 2) surface coordinates of the TCP
+    p_desired: np.ndarray  # (N, 3)
+    R_desired: np.ndarray  # (N, 3, 3)
+    V_desired: np.ndarray  # (N, 6) [omega; v]
+    surface_uv_desired: np.ndarray  # (N, 2)
+    F_desired: np.ndarray  # (N,) [N]
+    diagnostics: np.ndarray  # (N, 4) controllers.DIAGNOSTICS
+    path_start_time: float  # [s] when the path (the fast phase) begins
+    path_end_time: float  # [s]
+    duration: float  # [s] simulated time
+    wall_time_s: float
+    realtime_factor: float
+
+    def save(self, path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, **dc.asdict(self))
+        return path
+
+    @staticmethod
+    def load(path) -> "SimulationResult":
+        with np.load(path, allow_pickle=False) as data:
+            values = {f.name: data[f.name] for f in dc.fields(SimulationResult)}
+        for name in ("scenario_yaml", "controller"):
+            values[name] = str(values[name])
+        for name in ("path_start_time", "path_end_time", "duration", "wall_time_s",
+                     "realtime_factor"):
+            values[name] = float(values[name])
+        return SimulationResult(**values)
+
+
+def _progress(fraction: float, t: float, duration: float, wall: float) -> None:
+    width = 30
+    filled = int(round(width * fraction))
+    sys.stderr.write(f"\r[{'#' * filled}{'-' * (width - filled)}] {100 * fraction:5.1f}% "
+                     f"t = {t:6.3f} / {duration:.3f} s, wall {wall:6.1f} s")
+    sys.stderr.flush()
+
+
+def run_station(station: Station, duration: float, progress: bool = True,
+                before_run=None) -> SimulationResult:
+    """Simulates a built station for `duration` seconds and collects its logs.
+
+    `before_run(simulator)` may adjust the simulator (e.g. start a Meshcat recording)."""
+    simulator = Simulator(station.diagram)
+    context = simulator.get_mutable_context()
+    if before_run is not None:
+        before_run(simulator)
+    simulator.Initialize()
+    start = time.perf_counter()
+    shown = False
+    t = 0.0
+    while t < duration - 1e-12:
+        t = min(t + _CHUNK, duration)
+        simulator.AdvanceTo(t)
+        wall = time.perf_counter() - start
+        if progress and wall > _PROGRESS_AFTER:
+            _progress(t / duration, t, duration, wall)
+            shown = True
+    wall = time.perf_counter() - start
+    if shown:
+        sys.stderr.write("\n")
+    return _collect(station, context, wall, duration)
+
+
+def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
+             progress: bool = True) -> SimulationResult:
+    """Builds and runs `scenario` (for `duration` s, default the scenario's)."""
+    station = build_diagram(scenario, meshcat=meshcat)
+    return run_station(station, scenario.duration if duration is None else duration, progress)
+
+
+def _collect(station: Station, context, wall: float, duration: float) -> SimulationResult:
+
+    def log(name):
+        logger = station.loggers[name]
+        return logger.FindLog(context).sample_times(), logger.FindLog(context).data().T
+
+    t, x = log("state")
+    n = NUM_JOINTS
+    q, v = x[:, :n], x[:, n:]
+    dynamics = station.dynamics
+    model_context = dynamics.plant.CreateDefaultContext()
+    N = len(t)
+    p, R, V = np.zeros((N, 3)), np.zeros((N, 3, 3)), np.zeros((N, 6))
+    for i in range(N):
+        dynamics.plant.SetPositions(model_context, q[i])
+        X = dynamics.tcp_pose(model_context)
+        p[i], R[i] = X.translation(), X.rotation().matrix()
+        V[i] = dynamics.tcp_jacobian(model_context) @ v[i]
+    surface = station.surface
+    wrench = log("contact_wrench")[1]
+    normals = np.array([surface.gradient(pi) for pi in p])
+    coords = np.array([surface.coordinates(pi) for pi in p])
+    desired = log("desired_motion")[1]
+    p_des = desired[:, 0:3]
+    coords_des = np.array([surface.coordinates(pi) for pi in p_des])
+    scenario_yaml = yaml_dump_typed(station.scenario)
+    return SimulationResult(
+        scenario_yaml=scenario_yaml, controller=type(station.controller).__name__,
+        t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
+        tau_applied=log("applied_torque")[1], p_tcp=p, R_tcp=R, V_tcp=V,
+        contact_wrench=wrench, normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
+        phi=coords[:, 2], surface_uv=coords[:, :2], p_desired=p_des,
+        R_desired=desired[:, 3:12].reshape(-1, 3, 3),
+        V_desired=np.concatenate([desired[:, 15:18], desired[:, 12:15]], axis=1),
+        surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
+        diagnostics=log("diagnostics")[1],
+        path_start_time=station.trajectory.path_start_time,
+        path_end_time=station.trajectory.end_time, duration=duration, wall_time_s=wall,
+        realtime_factor=duration / wall if wall > 0 else float("inf"))

@@ -1,0 +1,175 @@
+"""Task decomposition of the seed's Sec. III for the 7-DoF arm: m = 6, c = 1, p = 1.
+
+Coordinates, all rates in the surface frame S = [t1, t2, n] at the TCP:
+- Phi: the constraint (7), taken along the inward normal, Phi = -phi(p_TCP), so that the
+  generalized force F_Phi is the force the robot exerts on the surface, positive when pressing
+  (the seed's F^ext, "defined in the same direction as F^des");
+- x (m - c = 5): the two tangent translations and the three rotations, expressed in S;
+- v (p = 1): the null-space velocity v = J_v qdot with J_v = J_2 N (footnote 5), N the
+  dynamically consistent null-space projector of the 6-D main task y = (Phi, x) and J_2 the
+  row selecting one joint q_v.
+
+Everything here is plain numpy on `RobotTerms` (arm.py) and a `Surface` (surfaces.py).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+from .arm import RobotTerms
+from .surfaces import Surface
+
+NUM_TASK = 6  # m: the full Cartesian space
+I_PHI = 0  # row of the constraint coordinate in J_bar
+X_ROWS = slice(1, 6)  # rows of the free directions x in J_bar
+I_V = 6  # row of the null-space velocity in J_bar
+
+
+@dc.dataclass
+class TaskSpace:
+    """The stacked Jacobian (9), its inverse (10) and the terms of (11) and (14)."""
+
+    S: np.ndarray  # (3, 3) surface frame [t1, t2, n] at the TCP
+    W: np.ndarray  # (6, 6) world twist [omega; v] -> task rates (Phi, x): J_y = W J
+    Wdot: np.ndarray  # (6, 6) its time derivative
+    phi: float  # signed distance of the TCP to the surface [m], positive outside
+    J_bar: np.ndarray  # (7, 7) [J_Phi; J_x; J_v], eq. (9)
+    J_bar_dot: np.ndarray  # (7, 7)
+    J_bar_inv: np.ndarray  # (7, 7) (damped near singularities)
+    J_bar_inv_dot: np.ndarray  # (7, 7) d/dt J_bar^-1 = -J_bar^-1 Jdot_bar J_bar^-1
+    condition: float  # 2-norm condition number of J_bar
+    M_inv: np.ndarray  # (7, 7)
+    M_bar: np.ndarray  # (6, 6) A^T M A, eq. (11)
+    C_bar: np.ndarray  # (6, 6) A^T M Adot + A^T C A, eq. (11)
+    Lambda_y: np.ndarray  # (6, 6) task inertia of the main task y = (Phi, x)
+    Lambda_Phi: float  # (J_Phi M^-1 J_Phi^T)^-1, eq. (14)
+
+    @property
+    def J_Phi(self) -> np.ndarray:
+        return self.J_bar[I_PHI:I_PHI + 1]
+
+    @property
+    def J_x(self) -> np.ndarray:
+        return self.J_bar[X_ROWS]
+
+    @property
+    def J_v(self) -> np.ndarray:
+        return self.J_bar[I_V:I_V + 1]
+
+    @property
+    def J_y(self) -> np.ndarray:
+        return self.J_bar[:NUM_TASK]
+
+    @property
+    def Jdot_Phi(self) -> np.ndarray:
+        return self.J_bar_dot[I_PHI:I_PHI + 1]
+
+    @property
+    def A(self) -> np.ndarray:
+        """(7, 6): the seed's A of eq. (10), J_bar^-1 without its constraint column."""
+        return self.J_bar_inv[:, I_PHI + 1:]
+
+    @property
+    def A_dot(self) -> np.ndarray:
+        return self.J_bar_inv_dot[:, I_PHI + 1:]
+
+    @property
+    def M_x(self) -> np.ndarray:
+        return self.M_bar[:5, :5]
+
+    @property
+    def C_x(self) -> np.ndarray:
+        return self.C_bar[:5, :5]
+
+
+def task_frame_map(S: np.ndarray) -> np.ndarray:
+    """W (6x6) with [Phi_dot; x_dot] = W [omega; v] for a world twist at the TCP.
+
+    Rows: Phi_dot = -n.v, then t1.v, t2.v, then S^T omega."""
+    t1, t2, n = S.T
+    W = np.zeros((6, 6))
+    W[0, 3:] = -n
+    W[1, 3:] = t1
+    W[2, 3:] = t2
+    W[3:, :3] = S.T
+    return W
+
+
+def dynamically_consistent_nullspace(M_inv, J, Lambda):
+    """N = I - M^-1 J^T Lambda J with Lambda = (J M^-1 J^T)^-1 (footnote 5, [31])."""
+    return np.eye(M_inv.shape[0]) - M_inv @ J.T @ Lambda @ J
+
+
+def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, float]:
+    """J^-1, or a damped least-squares inverse when cond(J) > max_condition, so that the
+    torques stay finite near singularities; returns (inverse, condition number)."""
+    U, s, Vt = np.linalg.svd(J)
+    if not np.all(np.isfinite(s)):
+        raise FloatingPointError("J_bar contains NaN or inf")
+    condition = s[0] / s[-1] if s[-1] > 0 else np.inf
+    if condition <= max_condition:
+        return (Vt.T / s) @ U.T, condition
+    # Damping that lifts the smallest singular value to about s_max / max_condition.
+    lam2 = (s[0] / max_condition) ** 2
+    return (Vt.T * (s / (s ** 2 + lam2))) @ U.T, condition
+
+
+def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int,
+                       max_condition: float = 1e4) -> TaskSpace:
+    """Builds J_bar (9), A (10) and the terms of (11), (14) at the state of `terms`.
+
+    `nullspace_joint` is the 0-based index of the joint q_v that parametrizes the self-motion.
+    """
+    n_dof = len(terms.q)
+    J, Jdot, qdot = terms.J, terms.Jdot, terms.qdot
+    p = terms.p
+    pdot = J[3:] @ qdot
+    S = surface.frame(p)
+    S_dot = surface.frame_rate(p, pdot)
+    W = task_frame_map(S)
+    W_dot = task_frame_map(S_dot)
+
+    # Main task y = (Phi, x): J_y = W J, Jdot_y = Wdot J + W Jdot. The constraint row is
+    # -grad(phi)^T J_p, and its derivative carries the curvature term pdot^T Hess(phi) J_p
+    # through ndot = Hess(phi) pdot inside Wdot.
+    J_y = W @ J
+    Jdot_y = W_dot @ J + W @ Jdot
+
+    M_inv = np.linalg.inv(terms.M)
+    M_inv_dot = -M_inv @ terms.Mdot @ M_inv
+    Lambda_y = np.linalg.inv(J_y @ M_inv @ J_y.T)
+    Lambda_y_dot = -Lambda_y @ (Jdot_y @ M_inv @ J_y.T + J_y @ M_inv_dot @ J_y.T
+                                + J_y @ M_inv @ Jdot_y.T) @ Lambda_y
+
+    # Null space (footnote 5): J_v = J_2 N with the dynamically consistent N.
+    J_pinv = M_inv @ J_y.T @ Lambda_y  # dynamically consistent pseudo-inverse of J_y
+    J_pinv_dot = (M_inv_dot @ J_y.T @ Lambda_y + M_inv @ Jdot_y.T @ Lambda_y
+                  + M_inv @ J_y.T @ Lambda_y_dot)
+    N = np.eye(n_dof) - J_pinv @ J_y
+    N_dot = -(J_pinv_dot @ J_y + J_pinv @ Jdot_y)
+    J_v = N[nullspace_joint:nullspace_joint + 1]  # J_2 N with J_2 = e_v^T
+    Jdot_v = N_dot[nullspace_joint:nullspace_joint + 1]
+
+    J_bar = np.vstack([J_y, J_v])  # eq. (9)
+    J_bar_dot = np.vstack([Jdot_y, Jdot_v])
+    J_bar_inv, condition = damped_inverse(J_bar, max_condition)  # eq. (10)
+    J_bar_inv_dot = -J_bar_inv @ J_bar_dot @ J_bar_inv
+
+    A = J_bar_inv[:, 1:]
+    A_dot = J_bar_inv_dot[:, 1:]
+    M_bar = A.T @ terms.M @ A  # eq. (11)
+    C_bar = A.T @ terms.M @ A_dot + A.T @ terms.C @ A  # eq. (11)
+    J_Phi = J_y[:1]
+    Lambda_Phi = 1.0 / (J_Phi @ M_inv @ J_Phi.T).item()  # eq. (14)
+    return TaskSpace(S=S, W=W, Wdot=W_dot, phi=surface.phi(p), J_bar=J_bar,
+                     J_bar_dot=J_bar_dot, J_bar_inv=J_bar_inv, J_bar_inv_dot=J_bar_inv_dot,
+                     condition=condition, M_inv=M_inv, M_bar=M_bar, C_bar=C_bar,
+                     Lambda_y=Lambda_y, Lambda_Phi=Lambda_Phi)
+
+
+def external_task_forces(ts: TaskSpace, tau_ext: np.ndarray) -> np.ndarray:
+    """(F_Phi, F_x, F_v)^ext of eq. (12) from external joint torques: tau_ext = -J_bar^T F^ext.
+
+    For a wrench [m; f] exerted on the tool at the TCP by the environment (world frame),
+    tau_ext = J^T wrench."""
+    return -ts.J_bar_inv.T @ tau_ext

@@ -1,0 +1,189 @@
+"""Desired TCP motion and desired force, and the LeafSystems that output them.
+
+A desired trajectory is an optional approach (minimum-jerk from the initial TCP pose to the
+path start, `depth` below the surface), a dwell, then a path given in the surface
+coordinates (u, v) of `surfaces.Surface`. The tool is kept normal to the surface: its z axis
+points into the surface, R_des = [-t1, t2, -n] of the surface frame. Velocities and
+accelerations are central differences of the analytic pose (smooth profiles make them
+accurate to ~1e-7), so any path is one `uv(t)` function.
+"""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from .control_laws import DesiredMotion, orientation_error
+from .scenario import Circle, ConstantForce, ForceSteps, Hold
+
+_FD_STEP = 1e-4  # [s] central-difference step for velocities and accelerations
+
+
+def min_jerk(tau: float) -> float:
+    """The quintic 10 t^3 - 15 t^4 + 6 t^5 on [0, 1], clamped: zero rate and acceleration at
+    both ends."""
+    t = min(max(tau, 0.0), 1.0)
+    return t ** 3 * (10.0 + t * (-15.0 + 6.0 * t))
+
+
+def _min_jerk_integral(tau: float) -> float:
+    """Integral of min_jerk from 0 to tau (tau in [0, 1])."""
+    return tau ** 4 * (2.5 + tau * (-3.0 + tau))
+
+
+def _exp_so3(e: np.ndarray) -> np.ndarray:
+    angle = np.linalg.norm(e)
+    if angle < 1e-12:
+        return np.eye(3)
+    k = e / angle
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
+
+
+class HoldPath:
+    """Stay at one point of the surface."""
+
+    def __init__(self, spec: Hold):
+        self._uv = np.array(spec.uv, dtype=float)
+        self.duration = 0.0
+
+    def uv(self, t: float) -> np.ndarray:
+        return self._uv
+
+
+class CirclePath:
+    """A circle in (u, v) starting at angle 0, with minimum-jerk speed ramps: the angular
+    rate rises smoothly to peak_speed / radius, cruises, and falls smoothly to rest."""
+
+    def __init__(self, spec: Circle):
+        self._center = np.array(spec.center_uv, dtype=float)
+        self._radius = spec.radius
+        self._rate = spec.peak_speed / spec.radius
+        self._ramp = spec.ramp_time
+        self._angle = 2.0 * np.pi * spec.revolutions
+        cruise_angle = self._angle - self._rate * self._ramp
+        if cruise_angle < 0.0:
+            raise ValueError(
+                f"path: {spec.revolutions} revolutions are too few to reach peak_speed "
+                f"{spec.peak_speed} m/s within ramp_time {spec.ramp_time} s; need at least "
+                f"{self._rate * self._ramp / (2 * np.pi):.3f}")
+        self._cruise = cruise_angle / self._rate
+        self.duration = 2.0 * self._ramp + self._cruise
+
+    def angle(self, t: float) -> float:
+        ramp, rate = self._ramp, self._rate
+        t = min(max(t, 0.0), self.duration)
+        if t < ramp:
+            return rate * ramp * _min_jerk_integral(t / ramp)
+        if t <= ramp + self._cruise:
+            return rate * ramp / 2.0 + rate * (t - ramp)
+        return self._angle - rate * ramp * _min_jerk_integral((self.duration - t) / ramp)
+
+    def uv(self, t: float) -> np.ndarray:
+        a = self.angle(t)
+        return self._center + self._radius * np.array([np.cos(a), np.sin(a)])
+
+
+def make_path(spec):
+    if isinstance(spec, Hold):
+        return HoldPath(spec)
+    if isinstance(spec, Circle):
+        return CirclePath(spec)
+    raise TypeError(f"unsupported path {type(spec).__name__}")
+
+
+def tool_orientation(surface_frame: np.ndarray) -> np.ndarray:
+    """R_WT with the tool z axis along the inward normal: [-t1, t2, -n]."""
+    t1, t2, n = surface_frame.T
+    return np.column_stack([-t1, t2, -n])
+
+
+class DesiredTrajectory:
+    """The whole desired TCP motion of a scenario (pure math; see module docstring)."""
+
+    def __init__(self, surface, path, path_start_time: float, depth: float = 0.0,
+                 X_start: tuple[np.ndarray, np.ndarray] | None = None,
+                 approach_duration: float = 0.0):
+        self.surface = surface
+        self.path = path
+        self.path_start_time = path_start_time
+        self.depth = depth
+        self._X_start = X_start
+        self._approach = approach_duration
+        if X_start is not None and approach_duration <= 0.0:
+            raise ValueError("an approach needs a positive duration")
+
+    @property
+    def end_time(self) -> float:
+        return self.path_start_time + self.path.duration
+
+    def surface_pose(self, uv) -> tuple[np.ndarray, np.ndarray]:
+        """The set-point at surface coordinates uv: `depth` below the surface, tool normal."""
+        on_surface = self.surface.point(*uv)
+        S = self.surface.frame(on_surface)
+        return on_surface - self.depth * S[:, 2], tool_orientation(S)
+
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if self._X_start is not None and t < self._approach:
+            p0, R0 = self._X_start
+            p1, R1 = self.surface_pose(self.path.uv(0.0))
+            s = min_jerk(t / self._approach)
+            return p0 + s * (p1 - p0), _exp_so3(s * orientation_error(R1, R0)) @ R0
+        return self.surface_pose(self.path.uv(t - self.path_start_time))
+
+    def motion(self, t: float) -> DesiredMotion:
+        h = _FD_STEP
+        (pm, Rm), (p0, R0), (pp, Rp) = self.pose(t - h), self.pose(t), self.pose(t + h)
+        (pmm, Rmm), (ppp, Rpp) = self.pose(t - 2 * h), self.pose(t + 2 * h)
+        w_minus = orientation_error(R0, Rmm) / (2 * h)
+        w = orientation_error(Rp, Rm) / (2 * h)
+        w_plus = orientation_error(Rpp, R0) / (2 * h)
+        return DesiredMotion(p=p0, R=R0, v=(pp - pm) / (2 * h), w=w,
+                             a=(pp - 2 * p0 + pm) / h ** 2,
+                             alpha=(w_plus - w_minus) / (2 * h))
+
+
+class ForceProfile:
+    """F^des(t): levels joined by minimum-jerk ramps. It rises from zero to the first level
+    at `start`, and moves to level i + 1 at `path_start + times[i]` (ForceSteps)."""
+
+    def __init__(self, spec: ConstantForce | ForceSteps, start: float, path_start: float):
+        if isinstance(spec, ConstantForce):
+            values, times = [spec.value], []
+        else:
+            values, times = list(spec.values), [path_start + t for t in spec.times]
+        self._levels = [0.0] + values
+        self._times = [start] + times
+        self._ramp = spec.ramp_time
+
+    def value(self, t: float) -> float:
+        F = self._levels[0]
+        for t_i, before, after in zip(self._times, self._levels, self._levels[1:]):
+            s = (1.0 if t >= t_i else 0.0) if self._ramp <= 0.0 else \
+                min_jerk((t - t_i) / self._ramp)
+            F += s * (after - before)
+        return F
+
+
+class DesiredMotionSource(LeafSystem):
+    """Outputs `desired_motion` (24): `DesiredMotion.to_vector()` of a DesiredTrajectory."""
+
+    def __init__(self, trajectory: DesiredTrajectory):
+        super().__init__()
+        self._trajectory = trajectory
+        self.DeclareVectorOutputPort("desired_motion", BasicVector(DesiredMotion.SIZE),
+                                     self._calc, prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        output.SetFromVector(self._trajectory.motion(context.get_time()).to_vector())
+
+
+class DesiredForceSource(LeafSystem):
+    """Outputs `desired_force` (1): F^des(t) [N] of a ForceProfile."""
+
+    def __init__(self, profile: ForceProfile):
+        super().__init__()
+        self._profile = profile
+        self.DeclareVectorOutputPort("desired_force", BasicVector(1), self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        output.SetAtIndex(0, self._profile.value(context.get_time()))

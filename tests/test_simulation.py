@@ -1,0 +1,91 @@
+"""System-level checks of the foundation: the plant, the contact and the logs."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hfic_drake.builder import build_diagram
+from hfic_drake.cli import main
+from hfic_drake.resources import diagrams_dir
+from hfic_drake.scenario import load_scenario
+from hfic_drake.simulation import SimulationResult, run_station, simulate
+from test_models import pad_depth_for_force, pad_insets
+
+
+def test_gravity_compensation_holds_still():
+    """tau = g(q) alone keeps a non-singular configuration within 1 mm for 2 s."""
+    scenario = load_scenario(None, "controller: !GravityCompensation {}\n"
+                                   "surface: !Plane {X_WS: {translation: [0.55, 0, 0.0]}}")
+    result = simulate(scenario, duration=2.0, progress=False)
+    drift = np.linalg.norm(result.p_tcp - result.p_tcp[0], axis=1).max()
+    print(f"gravity compensation: TCP drift over 2 s = {drift * 1e3:.4f} mm")
+    assert drift < 1e-3
+    assert np.abs(result.contact_wrench).max() == 0.0
+
+
+@pytest.fixture(scope="module")
+def pressing():
+    return simulate(load_scenario(diagrams_dir() / "approach_flat.yaml"), progress=False)
+
+
+def test_press_balances_the_impedance_spring(pressing):
+    """At rest on the table, the contact force balances K_n (p_des - p_TCP) along the
+    normal, and the pad's compression is what its contact parameters predict."""
+    r = pressing
+    rest = r.t > r.t[-1] - 0.3
+    n = np.array([0.0, 0.0, 1.0])
+    K_n = load_scenario(diagrams_dir() / "approach_flat.yaml").controller.normal_stiffness
+    spring = K_n * ((r.p_tcp[rest] - r.p_desired[rest]) @ n).mean()
+    force = r.normal_force[rest].mean()
+    compression = -r.phi[rest].mean()
+    predicted = pad_depth_for_force(force) + np.mean(pad_insets())
+    print(f"press: contact {force:.3f} N, spring {spring:.3f} N; compression "
+          f"{compression * 1e3:.4f} mm, predicted {predicted * 1e3:.4f} mm")
+    assert np.ptp(r.normal_force[rest]) < 0.05 * force  # at rest
+    assert force == pytest.approx(spring, rel=0.05)
+    assert compression == pytest.approx(predicted, rel=0.05)
+
+
+def test_result_round_trips_through_npz(pressing, tmp_path):
+    path = pressing.save(tmp_path / "run.npz")
+    loaded = SimulationResult.load(path)
+    np.testing.assert_array_equal(loaded.q, pressing.q)
+    np.testing.assert_array_equal(loaded.normal_force, pressing.normal_force)
+    assert loaded.scenario_yaml == pressing.scenario_yaml
+    assert loaded.controller == pressing.controller
+    assert loaded.path_start_time == pressing.path_start_time
+
+
+def test_logs_hold_what_the_issue_lists(pressing):
+    r = pressing
+    N = len(r.t)
+    for name, shape in [("q", (N, 7)), ("v", (N, 7)), ("tau_commanded", (N, 7)),
+                        ("tau_applied", (N, 7)), ("p_tcp", (N, 3)), ("R_tcp", (N, 3, 3)),
+                        ("V_tcp", (N, 6)), ("contact_wrench", (N, 6)), ("p_desired", (N, 3)),
+                        ("F_desired", (N,))]:
+        assert getattr(r, name).shape == shape, name
+    assert np.all(np.abs(r.tau_applied) <= np.abs(r.tau_commanded) + 1e-12)
+
+
+def test_cli_run_writes_log_and_summary(tmp_path, capsys):
+    summary = tmp_path / "summary.json"
+    graph = tmp_path / "diagram.dot"
+    code = main(["run", str(diagrams_dir() / "approach_flat.yaml"), "--duration", "0.2",
+                 "--out", str(tmp_path), "--json", str(summary), "--graphviz", str(graph)])
+    assert code == 0
+    values = json.loads(summary.read_text())
+    for key in ("duration_s", "wall_time_s", "realtime_factor", "mean_contact_force_N",
+                "max_contact_force_N", "max_joint_speed_rad_s"):
+        assert key in values
+    assert values["duration_s"] == pytest.approx(0.2)
+    assert (tmp_path / "approach_flat.npz").exists()
+    assert "controller" in graph.read_text()
+    assert "real-time factor" in capsys.readouterr().out
+
+
+def test_cli_reports_bad_scenario(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("controller: !HybridForceImpedance {gains: {damping_ratio: 9}}\n")
+    assert main(["run", str(bad)]) == 2
+    assert "controller.gains.damping_ratio" in capsys.readouterr().err
