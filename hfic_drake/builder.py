@@ -21,8 +21,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Saturation
 
 from . import scenario as sc
-from .arm import (NUM_JOINTS, TCP_FRAME, TOOL_BODY, ArmDynamics, add_arm, joint_limits,
-                  make_arm_model)
+from .arm import (NUM_JOINTS, TCP_FRAME, TOOL_BODY, ArmDynamics, ArmHandles, add_arm,
+                  joint_limits, make_arm_model)
 from .control_laws import ImpedanceSettings, stiffness_matrix
 from .controllers import (CartesianImpedanceController, ConventionalController,
                           ForceLoopGains, GravityCompensationController,
@@ -153,9 +153,17 @@ def _plan_trajectory(scenario, dynamics, surface):
     return trajectory, force, q0
 
 
-def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
-    """Builds the whole diagram of `scenario`; adds Meshcat visualization if given."""
-    builder = DiagramBuilder()
+@dc.dataclass
+class Scene:
+    plant: MultibodyPlant
+    scene_graph: object
+    arm: ArmHandles
+    surface: Surface  # the constraint geometry of the surface model
+
+
+def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
+    """The plant (discrete at the torque-loop period) with the arm, the tool and the welded
+    surface, collision-filtered and finalized."""
     plant_config = copy.copy(scenario.plant_config)
     plant_config.time_step = 1.0 / scenario.torque_loop_rate
     plant, scene_graph = AddMultibodyPlant(plant_config, builder)
@@ -165,11 +173,20 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     surface_instance, surface_geometry = _add_surface(plant, scene_graph, scenario.surface)
     _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
     plant.Finalize()
-
     inspector = scene_graph.model_inspector()
     X_WG = (scenario.surface.X_WS.GetDeterministicValue()
             @ inspector.GetPoseInFrame(surface_geometry))
-    surface = surface_from_shape(inspector.GetShape(surface_geometry), X_WG)
+    return Scene(plant=plant, scene_graph=scene_graph, arm=handles,
+                 surface=surface_from_shape(inspector.GetShape(surface_geometry), X_WG))
+
+
+def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
+    """Builds the whole diagram of `scenario`; adds Meshcat visualization if given."""
+    builder = DiagramBuilder()
+    scene = add_scene(builder, scenario)
+    plant, scene_graph, handles, surface = (scene.plant, scene.scene_graph, scene.arm,
+                                            scene.surface)
+    robot = scenario.robot
 
     model_plant, _ = make_arm_model(robot.arm_model, robot.tool_model,
                                     robot.motor_inertia_scale)

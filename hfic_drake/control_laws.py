@@ -82,8 +82,9 @@ def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     """Damping D for the damping ratio `zeta` in every mode of (Lambda, K): the double
     diagonalization Q^T Lambda Q = I, Q^T K Q = diag(omega^2), D = Q^-T diag(2 zeta omega) Q^-1
     (the seed's footnote 6 and [25]). Modes with zero stiffness get zero damping."""
-    L = np.linalg.cholesky(Lambda)
-    L_inv = np.linalg.inv(L)
+    w, V = np.linalg.eigh(0.5 * (Lambda + Lambda.T))  # Lambda = L L^T
+    L = V * np.sqrt(w)
+    L_inv = (V / np.sqrt(w)).T
     K_tilde = L_inv @ K @ L_inv.T
     omega2, U = np.linalg.eigh(0.5 * (K_tilde + K_tilde.T))
     omega = np.sqrt(np.clip(omega2, 0.0, None))

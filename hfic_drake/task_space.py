@@ -114,6 +114,15 @@ def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, flo
     return (Vt.T * (s / (s ** 2 + lam2))) @ U.T, condition
 
 
+def damped_spd_inverse(X: np.ndarray, max_condition: float) -> np.ndarray:
+    """Inverse of a symmetric positive (semi-)definite matrix whose eigenvalues are first
+    lifted to at least max_eigenvalue / max_condition^2: near a singularity the task
+    inertia (J M^-1 J^T)^-1 stays finite and positive definite."""
+    w, V = np.linalg.eigh(0.5 * (X + X.T))
+    floor = w[-1] / max_condition ** 2
+    return (V / np.maximum(w, floor)) @ V.T
+
+
 def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int,
                        max_condition: float = 1e4) -> TaskSpace:
     """Builds J_bar (9), A (10) and the terms of (11), (14) at the state of `terms`.
@@ -137,7 +146,7 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
 
     M_inv = np.linalg.inv(terms.M)
     M_inv_dot = -M_inv @ terms.Mdot @ M_inv
-    Lambda_y = np.linalg.inv(J_y @ M_inv @ J_y.T)
+    Lambda_y = damped_spd_inverse(J_y @ M_inv @ J_y.T, max_condition)
     Lambda_y_dot = -Lambda_y @ (Jdot_y @ M_inv @ J_y.T + J_y @ M_inv_dot @ J_y.T
                                 + J_y @ M_inv @ Jdot_y.T) @ Lambda_y
 

@@ -1,0 +1,177 @@
+"""The controller LeafSystems alone (CreateDefaultContext, FixValue, Eval) and the PI loop."""
+
+import numpy as np
+import pytest
+
+from conftest import ARM, random_configuration
+from hfic_drake import control_laws as law
+from hfic_drake.control_laws import DesiredMotion, ImpedanceSettings
+from hfic_drake.controllers import (DIAGNOSTICS, ConventionalController, ForceLoopGains,
+                                    HybridForceImpedanceController, SingularityError)
+from hfic_drake.force_pi import ForcePIController
+from hfic_drake.metrics import force_errors, phase_mask
+from hfic_drake.resources import diagrams_dir
+from hfic_drake.scenario import load_scenario
+from hfic_drake.simulation import simulate
+from hfic_drake.task_space import compute_task_space, external_task_forces
+from test_task_space import NULLSPACE_JOINT, SURFACES
+
+PERIOD = 1e-3
+
+
+def settings():
+    return ImpedanceSettings(K_x=law.stiffness_matrix(1500.0, 300.0), damping_ratio=0.7,
+                             nullspace_joint=NULLSPACE_JOINT,
+                             q_v_des=np.deg2rad(ARM.q0_deg[NULLSPACE_JOINT]),
+                             nullspace_stiffness=20.0, nullspace_damping=5.0)
+
+
+def fixed_inputs(system, context, q, qdot, desired, F_des, wrench):
+    system.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, qdot]))
+    system.GetInputPort("desired_motion").FixValue(context, desired.to_vector())
+    system.GetInputPort("desired_force").FixValue(context, [F_des])
+    system.GetInputPort("measured_wrench").FixValue(context, wrench)
+
+
+def some_state(dynamics, rng):
+    q, qdot = random_configuration(rng), rng.normal(size=7) * 0.5
+    context, context_ad = dynamics.create_contexts()
+    terms = dynamics.evaluate(context, context_ad, q, qdot)
+    desired = DesiredMotion(p=terms.p + 0.01, R=terms.R, v=np.ones(3) * 0.1, w=np.zeros(3),
+                            a=np.zeros(3), alpha=np.zeros(3))
+    wrench = np.concatenate([rng.normal(size=3) * 0.1, [0.5, -0.3, 9.0]])
+    return q, qdot, terms, desired, wrench
+
+
+def test_ports_use_drakes_names(dynamics):
+    c = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD)
+    inputs = {c.get_input_port(i).get_name() for i in range(c.num_input_ports())}
+    outputs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
+    assert inputs == {"estimated_state", "desired_motion", "desired_force", "measured_wrench",
+                      "force_feedback"}
+    assert outputs == {"actuation", "diagnostics", "external_task_force"}
+
+
+def test_hybrid_system_computes_the_law(dynamics, rng):
+    """The LeafSystem's update is exactly the numpy law on the same inputs."""
+    q, qdot, terms, desired, wrench = some_state(dynamics, rng)
+    surface = SURFACES["plane"]
+    c = HybridForceImpedanceController(dynamics, surface, settings(), PERIOD)
+    context = c.CreateDefaultContext()
+    fixed_inputs(c, context, q, qdot, desired, 10.0, wrench)
+    c.GetInputPort("force_feedback").FixValue(context, [0.7])
+    tau = c.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+    ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
+    F_ext = external_task_forces(ts, terms.J.T @ wrench)
+    expected, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.7, settings())
+    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+    # The measured constraint force: the wrench's normal force (pressing down, +z on the
+    # tool) in the constraint coordinate.
+    F_task = c.GetOutputPort("external_task_force").Eval(context)
+    assert F_task[0] == pytest.approx(9.0, rel=1e-9)
+
+
+def test_near_singular_configuration(dynamics):
+    """Arm stretched: finite torques, the condition number is reported; with
+    stop_on_singularity the run stops with a message."""
+    q = np.zeros(7)
+    q[1] = 1e-4
+    context_m, context_ad = dynamics.create_contexts()
+    terms = dynamics.evaluate(context_m, context_ad, q, np.zeros(7))
+    desired = DesiredMotion(p=terms.p, R=terms.R, v=np.zeros(3), w=np.zeros(3),
+                            a=np.zeros(3), alpha=np.zeros(3))
+    for cls, extra in [(HybridForceImpedanceController, {}),
+                       (ConventionalController, {"force_loop": ForceLoopGains(
+                           0.2, 5.0, 0.0, 20.0, 20.0)})]:
+        c = cls(dynamics, SURFACES["plane"], settings(), PERIOD, max_condition=1e4, **extra)
+        context = c.CreateDefaultContext()
+        fixed_inputs(c, context, q, np.zeros(7), desired, 10.0, np.zeros(6))
+        if cls is HybridForceImpedanceController:
+            c.GetInputPort("force_feedback").FixValue(context, [0.0])
+        values = c.EvalUniquePeriodicDiscreteUpdate(context)
+        tau = values.get_vector(0).get_value()
+        diagnostics = values.get_vector(1).get_value()
+        assert np.all(np.isfinite(tau)) and np.abs(tau).max() < 1e4
+        assert diagnostics[DIAGNOSTICS.index("jbar_condition")] > 1e4
+    strict = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD,
+                                            max_condition=1e4, stop_on_singularity=True)
+    context = strict.CreateDefaultContext()
+    fixed_inputs(strict, context, q, np.zeros(7), desired, 10.0, np.zeros(6))
+    strict.GetInputPort("force_feedback").FixValue(context, [0.0])
+    with pytest.raises(SingularityError, match="max_jbar_condition"):
+        strict.EvalUniquePeriodicDiscreteUpdate(context)
+
+
+def test_non_finite_state_is_reported(dynamics):
+    c = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD)
+    context = c.CreateDefaultContext()
+    q = np.deg2rad(ARM.q0_deg)
+    q[2] = np.nan
+    desired = DesiredMotion(p=np.zeros(3), R=np.eye(3), v=np.zeros(3), w=np.zeros(3),
+                            a=np.zeros(3), alpha=np.zeros(3))
+    fixed_inputs(c, context, q, np.zeros(7), desired, 10.0, np.zeros(6))
+    c.GetInputPort("force_feedback").FixValue(context, [0.0])
+    with pytest.raises(FloatingPointError, match="estimated_state is not finite"):
+        c.EvalUniquePeriodicDiscreteUpdate(context)
+
+
+def test_zero_pi_gains_are_bit_identical(dynamics, rng):
+    """A ForcePIController with zero gains feeds exactly 0.0: the hybrid torque is
+    bit-identical to the one without a PI term."""
+    pi = ForcePIController(kp=0.0, ki=0.0, period=PERIOD, integral_limit=20.0,
+                           contact_threshold=1.0)
+    pi_context = pi.CreateDefaultContext()
+    pi.GetInputPort("measured_force").FixValue(pi_context, [13.0])
+    pi.GetInputPort("desired_force").FixValue(pi_context, [10.0])
+    for _ in range(3):  # with an integral that has run
+        pi_context.SetDiscreteState(pi.EvalUniquePeriodicDiscreteUpdate(pi_context))
+    feedback = pi.GetOutputPort("force_feedback").Eval(pi_context)
+    assert feedback[0] == 0.0
+    q, qdot, _, desired, wrench = some_state(dynamics, rng)
+    taus = []
+    for value in (feedback, [0.0]):
+        c = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD)
+        context = c.CreateDefaultContext()
+        fixed_inputs(c, context, q, qdot, desired, 10.0, wrench)
+        c.GetInputPort("force_feedback").FixValue(context, value)
+        taus.append(c.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value())
+    assert np.array_equal(taus[0], taus[1])
+
+
+def test_pi_integrator_resets_and_saturates():
+    pi = ForcePIController(kp=0.5, ki=10.0, period=PERIOD, integral_limit=2.0,
+                           contact_threshold=1.0)
+    context = pi.CreateDefaultContext()
+    pi.GetInputPort("desired_force").FixValue(context, [10.0])
+    pi.GetInputPort("measured_force").FixValue(context, [5.0])  # in contact, 5 N short
+    for _ in range(1000):
+        context.SetDiscreteState(pi.EvalUniquePeriodicDiscreteUpdate(context))
+    out = pi.GetOutputPort("force_feedback").Eval(context)[0]
+    assert out == pytest.approx(0.5 * 5.0 + 2.0)  # k_I * integral clamped at 2 N
+    pi.GetInputPort("measured_force").FixValue(context, [0.2])  # contact lost
+    context.SetDiscreteState(pi.EvalUniquePeriodicDiscreteUpdate(context))
+    assert context.get_discrete_state(0).get_value()[0] == 0.0
+
+
+def test_pi_removes_the_steady_state_error_of_a_wrong_model():
+    """The controller's model believes the tool 1.5x heavier: the gravity compensation is
+    wrong, and the gain-free law (19) has a steady force error that (20) integrates away,
+    also across a step of F_des."""
+    base = ("controller_model: {tool_mass_scale: 1.5}\n"
+            "path: !Hold {uv: [0.0, 0.0]}\nduration: 3.0\n"
+            "desired_force: !ForceSteps {values: [10.0, 6.0], times: [1.0], ramp_time: 0.1}\n")
+    errors = {}
+    for name, pi_text in [("no PI", "kp: 0.0, ki: 0.0"), ("PI", "kp: 0.2, ki: 20.0")]:
+        scenario = load_scenario(diagrams_dir() / "circle_flat.yaml",
+                                 base + f"controller: !HybridForceImpedance "
+                                        f"{{force_pi: {{{pi_text}}}}}")
+        r = simulate(scenario, progress=False)
+        before = phase_mask(r, r.path_start_time + 0.6, r.path_start_time + 1.0)
+        after = phase_mask(r, r.t[-1] - 0.4, r.t[-1])
+        errors[name] = (force_errors(r, before)["force_mean_error_N"],
+                        force_errors(r, after)["force_mean_error_N"])
+        assert r.F_desired[after].mean() == pytest.approx(6.0)
+        print(f"{name}: mean force error before/after the step "
+              f"{errors[name][0]:+.4f} / {errors[name][1]:+.4f} N")
+    assert min(abs(e) for e in errors["no PI"]) > 0.3
+    assert max(abs(e) for e in errors["PI"]) < 0.03
