@@ -4,7 +4,9 @@
     desired_force_source  --/    ^   ^                            |
                                  |   +--- contact_wrench_sensor <--+ (contact results)
                                  +------- plant state ------------+
-    (HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback)
+    (HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback;
+     a force controller with an approach: approach_controller and controller both feed
+     activation_blender, whose blended torque goes to torque_limits)
 
 The plant is discrete at the torque-loop period; the controller is discrete at its own rate;
 every subsystem is named; visualization is added only when a Meshcat is passed.
@@ -27,6 +29,7 @@ from .control_laws import ImpedanceSettings, stiffness_matrix
 from .controllers import (CartesianImpedanceController, ConventionalController,
                           ForceLoopGains, GravityCompensationController,
                           HybridForceImpedanceController)
+from .activation import ActivationBlender, ActivationSettings
 from .force_pi import ForcePIController
 from .kinematics import UnreachableError, solve_tcp_pose
 from .resources import make_parser
@@ -96,8 +99,8 @@ def _impedance_settings(gains: sc.ImpedanceGains, q0: np.ndarray) -> ImpedanceSe
         nullspace_damping=gains.nullspace_damping)
 
 
-def _make_controller(scenario: sc.Scenario, dynamics, surface, q0):
-    c = scenario.controller
+def _make_controller(c, scenario: sc.Scenario, dynamics, surface, q0):
+    """The LeafSystem of controller spec `c` (one of scenario.Controller)."""
     settings = _impedance_settings(getattr(c, "gains", sc.ImpedanceGains()), q0)
     common = dict(dynamics=dynamics, surface=surface, settings=settings,
                   period=1.0 / scenario.controller_rate,
@@ -127,7 +130,6 @@ def _plan_trajectory(scenario, dynamics, surface):
     approach = scenario.approach
     if approach is None:
         trajectory = DesiredTrajectory(surface, path, path_start_time=scenario.settle_time)
-        force_start = 0.0
     else:
         dynamics.plant.SetPositions(context, q_seed)
         X = dynamics.tcp_pose(context)
@@ -135,7 +137,6 @@ def _plan_trajectory(scenario, dynamics, surface):
             surface, path, path_start_time=approach.duration + approach.hold,
             depth=approach.depth, X_start=(X.translation(), X.rotation().matrix()),
             approach_duration=approach.duration)
-        force_start = approach.duration
     # Every sampled point of the path must be reachable: a clear error before simulating.
     q = q_seed
     times = np.linspace(trajectory.path_start_time, trajectory.end_time, _REACHABILITY_SAMPLES)
@@ -149,7 +150,9 @@ def _plan_trajectory(scenario, dynamics, surface):
         if i == 0:
             q_start = q
     q0 = q_start if approach is None else q_seed
-    force = ForceProfile(scenario.desired_force, force_start, trajectory.path_start_time)
+    # F_des rises from t = 0: with an approach the force controller's torque only counts
+    # once the activation hands over, and then it already asks for F_des.
+    force = ForceProfile(scenario.desired_force, 0.0, trajectory.path_start_time)
     return trajectory, force, q0
 
 
@@ -196,52 +199,78 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
 
     motion = builder.AddNamedSystem("desired_motion_source", DesiredMotionSource(trajectory))
     force = builder.AddNamedSystem("desired_force_source", DesiredForceSource(force_profile))
-    controller = builder.AddNamedSystem(
-        "controller", _make_controller(scenario, dynamics, surface, q0))
-    limits = joint_limits(plant)
-    saturation = builder.AddNamedSystem("torque_limits",
-                                        Saturation(-limits["torque"], limits["torque"]))
     tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
     sensor = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
         tool.index(), plant.GetCollisionGeometriesForBody(tool),
         plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()))
-
-    state = plant.get_state_output_port(handles.arm)
-    builder.Connect(state, controller.GetInputPort("estimated_state"))
-    builder.Connect(motion.get_output_port(), controller.GetInputPort("desired_motion"))
-    builder.Connect(force.get_output_port(), controller.GetInputPort("desired_force"))
     builder.Connect(plant.get_contact_results_output_port(),
                     sensor.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
-    builder.Connect(sensor.get_output_port(), controller.GetInputPort("measured_wrench"))
-    builder.Connect(controller.GetOutputPort("actuation"), saturation.get_input_port())
-    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port(handles.arm))
+    state = plant.get_state_output_port(handles.arm)
+
+    def add_controller(name, spec):
+        system = builder.AddNamedSystem(
+            name, _make_controller(spec, scenario, dynamics, surface, q0))
+        builder.Connect(state, system.GetInputPort("estimated_state"))
+        builder.Connect(motion.get_output_port(), system.GetInputPort("desired_motion"))
+        builder.Connect(force.get_output_port(), system.GetInputPort("desired_force"))
+        builder.Connect(sensor.get_output_port(), system.GetInputPort("measured_wrench"))
+        return system
 
     c = scenario.controller
-    if isinstance(c, sc.HybridForceImpedance):
-        pi = builder.AddNamedSystem("force_pi", ForcePIController(
-            kp=c.force_pi.kp, ki=c.force_pi.ki, period=1.0 / scenario.controller_rate,
-            integral_limit=c.force_pi.integral_limit,
-            contact_threshold=c.force_pi.contact_threshold))
+    controller = add_controller("controller", c)
+    command = controller.GetOutputPort("actuation")
+    activation = None
+    if isinstance(c, (sc.HybridForceImpedance, sc.Conventional)):
         select = np.zeros((1, NUM_JOINTS))
         select[0, 0] = 1.0  # F_Phi^ext, the first of (F_Phi, F_x, F_v)^ext
-        selector = builder.AddNamedSystem("constraint_force_selector", MatrixGain(select))
+        measured_force = builder.AddNamedSystem("constraint_force_selector",
+                                                MatrixGain(select))
         builder.Connect(controller.GetOutputPort("external_task_force"),
-                        selector.get_input_port())
-        builder.Connect(selector.get_output_port(), pi.GetInputPort("measured_force"))
-        builder.Connect(force.get_output_port(), pi.GetInputPort("desired_force"))
-        builder.Connect(pi.GetOutputPort("force_feedback"),
-                        controller.GetInputPort("force_feedback"))
+                        measured_force.get_input_port())
+        if isinstance(c, sc.HybridForceImpedance):
+            pi = builder.AddNamedSystem("force_pi", ForcePIController(
+                kp=c.force_pi.kp, ki=c.force_pi.ki, period=1.0 / scenario.controller_rate,
+                integral_limit=c.force_pi.integral_limit,
+                contact_threshold=c.force_pi.contact_threshold))
+            builder.Connect(measured_force.get_output_port(), pi.GetInputPort("measured_force"))
+            builder.Connect(force.get_output_port(), pi.GetInputPort("desired_force"))
+            builder.Connect(pi.GetOutputPort("force_feedback"),
+                            controller.GetInputPort("force_feedback"))
+        if scenario.approach is not None:
+            # The approach's impedance controller closes contact; the blender hands over.
+            approach = add_controller("approach_controller", scenario.approach.controller)
+            a = scenario.approach.activation
+            blender = builder.AddNamedSystem("activation_blender", ActivationBlender(
+                ActivationSettings(threshold=a.threshold, dwell=a.dwell,
+                                   blend_time=a.blend_time, loss_threshold=a.loss_threshold,
+                                   loss_timeout=a.loss_timeout),
+                period=1.0 / scenario.controller_rate))
+            builder.Connect(measured_force.get_output_port(),
+                            blender.GetInputPort("measured_force"))
+            builder.Connect(approach.GetOutputPort("actuation"),
+                            blender.GetInputPort("impedance_actuation"))
+            builder.Connect(command, blender.GetInputPort("force_actuation"))
+            command = blender.GetOutputPort("actuation")
+            activation = blender.GetOutputPort("activation")
+    limits = joint_limits(plant)
+    saturation = builder.AddNamedSystem("torque_limits",
+                                        Saturation(-limits["torque"], limits["torque"]))
+    builder.Connect(command, saturation.get_input_port())
+    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port(handles.arm))
 
     period = 1.0 / scenario.log_rate
     loggers = {}
     for name, port in [("state", state),
-                       ("commanded_torque", controller.GetOutputPort("actuation")),
+                       ("commanded_torque", command),
                        ("applied_torque", saturation.get_output_port()),
                        ("contact_wrench", sensor.get_output_port()),
                        ("desired_motion", motion.get_output_port()),
                        ("desired_force", force.get_output_port()),
-                       ("diagnostics", controller.GetOutputPort("diagnostics"))]:
+                       ("diagnostics", controller.GetOutputPort("diagnostics")),
+                       ("activation", activation)]:
+        if port is None:
+            continue
         loggers[name] = LogVectorOutput(port, builder, period)
         loggers[name].set_name(f"log_{name}")
 

@@ -157,12 +157,28 @@ Controller = HybridForceImpedance | Conventional | CartesianImpedance | GravityC
 
 
 @dc.dataclass
+class Activation:
+    """Smooth switch from the approach's impedance controller to the force controller."""
+
+    threshold: float = 2.0  # [N] contact is made when the measured force exceeds this...
+    dwell: float = 0.05  # [s] ...for this long
+    blend_time: float = 0.2  # [s] minimum-jerk transition of the activation 0 -> 1
+    loss_threshold: float = 0.5  # [N] contact is lost below this force...
+    loss_timeout: float = 0.1  # [s] ...for this long (then the activation returns to 0)
+
+
+@dc.dataclass
 class Approach:
-    """From the initial TCP pose to the path start, `depth` below the surface, minimum jerk."""
+    """From the initial TCP pose to the path start, `depth` below the surface, minimum jerk.
+
+    A force controller (hybrid or conventional) takes over from `controller` once contact is
+    made, through the activation blending."""
 
     duration: float = 1.5  # [s]
     depth: float = 0.005  # [m] set-point below the surface (closes contact under impedance)
     hold: float = 0.5  # [s] dwell at the path start before the path begins
+    controller: CartesianImpedance = dc.field(default_factory=CartesianImpedance)
+    activation: Activation = dc.field(default_factory=Activation)
 
 
 @dc.dataclass
@@ -188,8 +204,7 @@ SurfacePath = Hold | Circle
 
 @dc.dataclass
 class ConstantForce:
-    """A constant F^des, reached by a minimum-jerk ramp from zero once the path's start
-    point is reached (at t = 0 without an approach, else at the end of the approach)."""
+    """A constant F^des, reached by a minimum-jerk ramp from zero at t = 0."""
 
     value: float = 10.0  # [N] pushed into the surface
     ramp_time: float = 0.2  # [s]
@@ -197,9 +212,9 @@ class ConstantForce:
 
 @dc.dataclass
 class ForceSteps:
-    """F^des(t) moving between levels: from 0 to values[0] at the path's start point (as
-    ConstantForce), then to values[i] at times[i] (seconds after the path begins), each move a
-    minimum-jerk ramp of ramp_time."""
+    """F^des(t) moving between levels: from 0 to values[0] at t = 0 (as ConstantForce), then
+    to values[i] at times[i] (seconds after the path begins), each move a minimum-jerk ramp
+    of ramp_time."""
 
     values: list[float] = dc.field(default_factory=lambda: [10.0, 5.0])  # [N]
     times: list[float] = dc.field(default_factory=lambda: [1.0])  # [s] after the path start
@@ -447,9 +462,20 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
                  0.1, s.controller_rate / 2, True)
         _require(source, "controller.integral_limit", c.integral_limit, 0.0, 1000.0)
     if s.approach is not None:
-        _require(source, "approach.duration", s.approach.duration, 0.05, 60.0)
-        _require(source, "approach.depth", s.approach.depth, 0.0, 0.05)
-        _require(source, "approach.hold", s.approach.hold, 0.0, 60.0)
+        a = s.approach
+        _require(source, "approach.duration", a.duration, 0.05, 60.0)
+        _require(source, "approach.depth", a.depth, 0.0, 0.05)
+        _require(source, "approach.hold", a.hold, 0.0, 60.0)
+        _validate_gains(source, "approach.controller.gains", a.controller.gains)
+        _require(source, "approach.controller.normal_stiffness", a.controller.normal_stiffness,
+                 0.0, 1e5, True)
+        b = a.activation
+        _require(source, "approach.activation.threshold", b.threshold, 0.0, 100.0, True)
+        _require(source, "approach.activation.dwell", b.dwell, 0.0, 10.0)
+        _require(source, "approach.activation.blend_time", b.blend_time, 0.001, 10.0)
+        _require(source, "approach.activation.loss_threshold", b.loss_threshold, 0.0,
+                 b.threshold)
+        _require(source, "approach.activation.loss_timeout", b.loss_timeout, 0.0, 10.0)
     p = s.path
     if isinstance(p, Hold):
         if len(p.uv) != 2:

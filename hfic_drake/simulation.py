@@ -46,6 +46,7 @@ class SimulationResult:
     surface_uv_desired: np.ndarray  # (N, 2)
     F_desired: np.ndarray  # (N,) [N]
     diagnostics: np.ndarray  # (N, 4) controllers.DIAGNOSTICS
+    activation: np.ndarray  # (N,) alpha of the activation blending (1: the force controller)
     path_start_time: float  # [s] when the path (the fast phase) begins
     path_end_time: float  # [s]
     duration: float  # [s] simulated time
@@ -147,6 +148,8 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
         V_desired=np.concatenate([desired[:, 15:18], desired[:, 12:15]], axis=1),
         surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
         diagnostics=log("diagnostics")[1],
+        activation=(log("activation")[1][:, 0] if "activation" in station.loggers
+                    else np.full(N, 1.0)),
         path_start_time=station.trajectory.path_start_time,
         path_end_time=station.trajectory.end_time, duration=duration, wall_time_s=wall,
         realtime_factor=duration / wall if wall > 0 else float("inf"))

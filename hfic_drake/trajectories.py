@@ -143,7 +143,7 @@ class DesiredTrajectory:
 
 class ForceProfile:
     """F^des(t): levels joined by minimum-jerk ramps. It rises from zero to the first level
-    at `start`, and moves to level i + 1 at `path_start + times[i]` (ForceSteps)."""
+    from `start` on, and moves to level i + 1 at `path_start + times[i]` (ForceSteps)."""
 
     def __init__(self, spec: ConstantForce | ForceSteps, start: float, path_start: float):
         if isinstance(spec, ConstantForce):
