@@ -4,7 +4,8 @@
     desired_force_source  --/    ^   ^                            |
                                  |   +--- contact_wrench_sensor <--+ (contact results)
                                  +------- plant state ------------+
-    (HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback;
+    (FlexibleJoint: torque_limits -> torque_loop (3 kHz flexible joints) -> plant;
+     HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback;
      a force controller with an approach: approach_controller and controller both feed
      activation_blender, whose blended torque goes to torque_limits)
 
@@ -34,6 +35,7 @@ from .force_pi import ForcePIController
 from .kinematics import UnreachableError, solve_tcp_pose
 from .resources import make_parser
 from .sensors import ContactWrenchSensor
+from .torque_loop import make_torque_loop
 from .surfaces import Surface, surface_from_shape
 from .trajectories import (DesiredForceSource, DesiredMotionSource, DesiredTrajectory,
                            ForceProfile, make_path)
@@ -171,8 +173,11 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
     plant_config.time_step = 1.0 / scenario.torque_loop_rate
     plant, scene_graph = AddMultibodyPlant(plant_config, builder)
     robot = scenario.robot
-    handles = add_arm(plant, robot.arm_model, robot.tool_model, robot.motor_inertia_scale,
-                      scene_graph)
+    # With flexible joints the motors live in the torque loop: the links carry no rotor
+    # inertia. With ideal torques the rigid joints carry the shaped motor inertia.
+    flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
+    handles = add_arm(plant, robot.arm_model, robot.tool_model,
+                      0.0 if flexible else robot.motor_inertia_scale, scene_graph)
     surface_instance, surface_geometry = _add_surface(plant, scene_graph, scenario.surface)
     _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
     plant.Finalize()
@@ -257,13 +262,23 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     saturation = builder.AddNamedSystem("torque_limits",
                                         Saturation(-limits["torque"], limits["torque"]))
     builder.Connect(command, saturation.get_input_port())
-    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port(handles.arm))
+    applied = saturation.get_output_port()
+    measured_torque = applied
+    if isinstance(scenario.torque_loop, sc.FlexibleJoint):
+        g0 = dynamics.evaluate(*dynamics.create_contexts(), q0, np.zeros(NUM_JOINTS)).g
+        loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
+            scenario.torque_loop.drive, 1.0 / scenario.torque_loop_rate, q0, g0))
+        builder.Connect(applied, loop.GetInputPort("commanded_torque"))
+        builder.Connect(state, loop.GetInputPort("link_state"))
+        applied = loop.GetOutputPort("link_torque")
+        measured_torque = loop.GetOutputPort("measured_torque")
+    builder.Connect(applied, plant.get_actuation_input_port(handles.arm))
 
     period = 1.0 / scenario.log_rate
     loggers = {}
     for name, port in [("state", state),
                        ("commanded_torque", command),
-                       ("applied_torque", saturation.get_output_port()),
+                       ("applied_torque", applied),
                        ("contact_wrench", sensor.get_output_port()),
                        ("desired_motion", motion.get_output_port()),
                        ("desired_force", force.get_output_port()),

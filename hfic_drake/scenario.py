@@ -22,6 +22,8 @@ from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from .torque_loop import FlexibleJointParameters
+
 
 class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names the file, the field and what is allowed."""
@@ -225,6 +227,27 @@ DesiredForce = ConstantForce | ForceSteps
 
 
 # ---------------------------------------------------------------------------------------------
+# The joint torque loop.
+
+
+@dc.dataclass
+class IdealTorque:
+    """The link-side joint torque equals the (saturated) command; the rigid joints carry the
+    shaped motor inertia B_theta = robot.motor_inertia_scale * N^2 J_m."""
+
+
+@dc.dataclass
+class FlexibleJoint:
+    """The 3 kHz torque loop of torque_loop.py: flexible joints with motors of inertia B,
+    and the DLR joint torque controller shaping it to B_theta."""
+
+    drive: FlexibleJointParameters = dc.field(default_factory=FlexibleJointParameters)
+
+
+TorqueLoop = IdealTorque | FlexibleJoint
+
+
+# ---------------------------------------------------------------------------------------------
 # The whole scenario.
 
 
@@ -242,6 +265,7 @@ class Scenario:
     settle_time: float = 0.3  # [s]
     path: SurfacePath = dc.field(default_factory=Hold)
     desired_force: DesiredForce = dc.field(default_factory=ConstantForce)
+    torque_loop: TorqueLoop = dc.field(default_factory=IdealTorque)
     duration: float = 3.0  # [s] simulated time
     controller_rate: float = 1000.0  # [Hz] seed Sec. IV
     torque_loop_rate: float = 3000.0  # [Hz] seed Sec. IV; also the plant's step
@@ -488,6 +512,17 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
         _require(source, "path.revolutions", p.revolutions, 0.0, 1000.0, True)
         _require(source, "path.ramp_time", p.ramp_time, 0.01, 60.0)
     _require(source, "settle_time", s.settle_time, 0.0, 60.0)
+    if isinstance(s.torque_loop, FlexibleJoint):
+        drive = s.torque_loop.drive
+        try:
+            drive.validate()
+        except ValueError as e:
+            raise ScenarioError(f"{source}: 'torque_loop.drive': {e}") from None
+        if drive.inertia_scale != s.robot.motor_inertia_scale:
+            raise ScenarioError(
+                f"{source}: 'torque_loop.drive.inertia_scale' ({drive.inertia_scale}) must "
+                f"equal 'robot.motor_inertia_scale' ({s.robot.motor_inertia_scale}): the "
+                "controllers' model carries the shaped motor inertia B_theta")
     f = s.desired_force
     _require(source, "desired_force.ramp_time", f.ramp_time, 0.0, 60.0)
     if isinstance(f, ConstantForce):
