@@ -1,0 +1,255 @@
+"""The generalized-momentum observer of external joint torques (De Luca et al. 2006;
+Haddadin, De Luca, Albu-Schaeffer 2017), and the TCP wrench it implies.
+
+With p = M(q) qdot and the seed's eq. (1), M qdd + C qdot + g = tau + tau_ext, the momentum
+obeys (Mdot = C + C^T)
+
+    pdot = tau + C(q, qdot)^T qdot - g(q) + tau_ext = beta + tau_ext,
+
+so the residual
+
+    r(t) = K_O [ p(t) - p(0) - int_0^t (beta + r) ds ]
+
+satisfies r_dot = K_O (tau_ext - r): r is tau_ext through a first-order low-pass of
+bandwidth K_O [1/s], with no joint acceleration and no inverse of M needed.
+
+Discretization (period T, samples k = 0, 1, ...)
+------------------------------------------------
+Write beta = tau + h with h(q, qdot) = C^T qdot - g. Over one step the momentum balance is
+exact:
+
+    p_k+1 - p_k = int_{t_k}^{t_k+1} (tau + h) ds + int_{t_k}^{t_k+1} tau_ext ds,
+
+so the mean external torque over the step is
+
+    tau_ext_hat_k = (p_k+1 - p_k) / T - tau_step_k - (h_k + h_k+1) / 2,
+
+with the integral of the smooth state term h by the trapezoid rule (second order in T), and
+tau_step_k the mean measured torque over the step: the trapezoid (tau_k + tau_k+1) / 2 for a
+continuously varying torque signal, or tau_k+1 alone for a zero-order-hold torque refreshed
+at the sampling instants ("zoh", see `MomentumObserver`: the trapezoid would be skewed by
+half a sample, an error T/2 dtau/dt). Holding tau_ext at that mean over the step and
+integrating r_dot = K_O (tau_ext - r) exactly (zero-order hold) gives
+
+    r_k+1 = a r_k + (1 - a) tau_ext_hat_k,    a = exp(-K_O T)   (per joint).
+
+Why it is stable: the only dynamics are the filter's pole z = a, and 0 < a < 1 for every
+K_O > 0 and T > 0, so the update is a convex combination of the old estimate and the new
+measurement -- unconditionally stable, without overshoot, and with unit DC gain (a constant
+tau_ext is recovered without bias). The forward-Euler form of the integral,
+r_k+1 = r_k + K_O T (tau_ext_hat_k - r_k), has the pole 1 - K_O T instead: it rings for
+K_O T > 1 and diverges for K_O T > 2 (K_O > 2000 1/s at 1 kHz). At K_O T << 1 both agree,
+a = 1 - K_O T + O((K_O T)^2); as K_O -> infinity, r_k+1 -> tau_ext_hat_k (the unfiltered,
+noisiest estimate). Summed over the steps, r_n = K_O' [p_n - p_0 - sum_k<n (tau_step_k +
+(h_k + h_k+1) / 2 + r_k) T] with K_O' = (1 - a) / T -> K_O as K_O T -> 0: the seed's formula
+with the integral by the rectangle rule in r and a gain that saturates at 1 / T. The
+estimate at t_k+1 is the mean over [t_k, t_k+1], and as a low-pass of bandwidth K_O it lags
+a changing tau_ext by about 1 / K_O.
+
+The pure functions below are the math; `MomentumObserver` is the LeafSystem around them.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from .arm import NUM_JOINTS, ArmDynamics
+
+
+def generalized_momentum(M: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """p = M(q) qdot."""
+    return M @ qdot
+
+
+def momentum_rate_model(g: np.ndarray, C: np.ndarray, qdot: np.ndarray,
+                        include_coriolis: bool = True) -> np.ndarray:
+    """h = C^T qdot - g: the state-dependent part of pdot, so that pdot = tau + h + tau_ext
+    (beta = tau + h). `include_coriolis=False` drops C^T qdot (an ablation: the estimate
+    then carries -C^T qdot as a spurious external torque while the arm moves)."""
+    h = -np.asarray(g, dtype=float)
+    if include_coriolis:
+        h = h + C.T @ qdot
+    return h
+
+
+def filter_pole(gain, period: float) -> np.ndarray:
+    """a = exp(-K_O T), the pole of the zero-order-hold discretization (per joint)."""
+    gain = np.broadcast_to(np.asarray(gain, dtype=float), (NUM_JOINTS,))
+    if np.any(gain <= 0.0) or period <= 0.0:
+        raise ValueError(f"observer gain and period must be positive, got {gain}, {period}")
+    return np.exp(-gain * period)
+
+
+def torque_over_step(tau_prev: np.ndarray, tau: np.ndarray, sampling: str) -> np.ndarray:
+    """The mean measured torque over a step from its samples at both ends: "trapezoid" for
+    a continuously varying torque, "zoh" for a zero-order hold refreshed at the sampling
+    instants, whose sample at the end of a step is what acted during it (see
+    `MomentumObserver`)."""
+    if sampling == "trapezoid":
+        return 0.5 * (tau_prev + tau)
+    if sampling == "zoh":
+        return np.asarray(tau, dtype=float)
+    raise ValueError(f"torque sampling must be 'trapezoid' or 'zoh', got {sampling!r}")
+
+
+def external_torque_over_step(p_prev: np.ndarray, p: np.ndarray, h_prev: np.ndarray,
+                              h: np.ndarray, tau_step: np.ndarray,
+                              period: float) -> np.ndarray:
+    """tau_ext_hat = (p - p_prev) / T - tau_step - (h_prev + h) / 2: the mean external
+    torque over the step from the momentum balance (trapezoid rule for h = C^T qdot - g,
+    `tau_step` from `torque_over_step`)."""
+    return (p - p_prev) / period - tau_step - 0.5 * (h_prev + h)
+
+
+def observer_step(r: np.ndarray, tau_ext_step: np.ndarray, pole: np.ndarray) -> np.ndarray:
+    """r_k+1 = a r_k + (1 - a) tau_ext_hat_k with a = `pole` (from `filter_pole`)."""
+    return pole * r + (1.0 - pole) * tau_ext_step
+
+
+def wrench_from_joint_torque(J: np.ndarray, tau_ext: np.ndarray,
+                             damping: float = 1e-3) -> np.ndarray:
+    """W = pinv(J^T) tau_ext, damped: the TCP wrench [m; f] whose joint torque J^T W is
+    closest to tau_ext (least squares). Singular values s of J are inverted as
+    s / (s^2 + damping^2), so W stays bounded near singular poses; away from them the
+    relative error is (damping / s_min)^2."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)  # J = U S Vt, J^T = Vt^T S U^T
+    return U @ ((s / (s ** 2 + damping ** 2)) * (Vt @ tau_ext))
+
+
+@dc.dataclass
+class _ObserverScratch:
+    """The observer's model context and the terms at one sampled state."""
+
+    context: object
+    M: np.ndarray = None
+    h: np.ndarray = None  # C^T qdot - g (or -g without the Coriolis term)
+    J: np.ndarray = None
+
+
+class MomentumObserver(LeafSystem):
+    """Generalized-momentum observer at a fixed rate; see the module docstring for the math.
+
+    .. pydrake_system::
+
+        name: MomentumObserver
+        input_ports:
+        - estimated_state
+        - measured_torque
+        output_ports:
+        - external_torque
+        - external_wrench
+
+    - `estimated_state` (14): [q; qdot] of the arm.
+    - `measured_torque` (7): the link-side joint torque the plant receives [Nm] (in the
+      builder: the saturated actuation).
+    - `external_torque` (7): r = tau_ext_hat [Nm], the external joint torque of eq. (1).
+    - `external_wrench` (6): [m; f] exerted on the tool at the TCP by the environment, world
+      frame: W = pinv(J^T) r with the damped pseudo-inverse of `wrench_from_joint_torque`.
+      It is what the controllers' `measured_wrench` input expects.
+
+    Both outputs are discrete state (zero-order hold), advanced every `period` from t = 0.
+    The first update only stores p(0), h(0) and tau(0); the first estimate appears at
+    t = period. A controller ticking at the same instants sees the previous tick's estimate.
+
+    Timing: keep the plant's output-port sampling on (MultibodyPlantConfig
+    use_sampled_output_ports=True, Drake's default). The plant then takes its step at a
+    shared instant before every other discrete update, so the state sampled at t_k is always
+    the one after the plant's step at t_k. Without it the plant's events at n / 3000 s and
+    the observer's at k / 1000 s fall one ulp apart at one instant in three, the sampled
+    state jumps by a plant step, and the estimate is about ten times worse.
+
+    `torque_sampling`: "zoh" when `measured_torque` is a zero-order hold refreshed at this
+    observer's instants, e.g. the saturated actuation of a controller at the same period on
+    rigid joints. The sample at t_k+1 is then the torque that acted over the whole step
+    [t_k, t_k+1]. Use "trapezoid" for a torque that varies within the step: a real torque
+    sensor, or a 3 kHz flexible-joint torque loop (there, feed the plant's
+    `get_net_actuation_output_port()`, the torque its steps actually used).
+
+    Discrete state: `external_torque` (7), `external_wrench` (6), and the memory
+    [p_k; h_k; tau_k; initialized] (22). The model context lives in a cache entry that
+    depends only on `estimated_state`, so cloned contexts stay independent.
+    """
+
+    def __init__(self, dynamics: ArmDynamics, period: float, gain,
+                 include_coriolis: bool = True, torque_sampling: str = "zoh",
+                 wrench_damping: float = 1e-3):
+        """`gain`: K_O [1/s], a scalar or one per joint. `include_coriolis=False` drops the
+        C^T qdot term (ablation). `wrench_damping`: see `wrench_from_joint_torque`."""
+        super().__init__()
+        self._dynamics = dynamics
+        self._period = float(period)
+        self._pole = filter_pole(gain, self._period)
+        self._include_coriolis = include_coriolis
+        torque_over_step(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), torque_sampling)
+        self._torque_sampling = torque_sampling
+        self._wrench_damping = wrench_damping
+        n = NUM_JOINTS
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._torque_port = self.DeclareVectorInputPort("measured_torque", n)
+        self._model_cache = self.DeclareCacheEntry(
+            description="observer model at the estimated state",
+            value_producer=ValueProducer(allocate=self._allocate_scratch,
+                                         calc=self._calc_scratch),
+            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
+        self._r_index = self.DeclareDiscreteState(n)
+        self._wrench_index = self.DeclareDiscreteState(6)
+        self._memory_index = self.DeclareDiscreteState(3 * n + 1)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareStateOutputPort("external_torque", self._r_index)
+        self.DeclareStateOutputPort("external_wrench", self._wrench_index)
+
+    @property
+    def gain(self) -> np.ndarray:
+        """K_O per joint [1/s]."""
+        return -np.log(self._pole) / self._period
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    # --- The model cache. ----------------------------------------------------------------------
+
+    def _allocate_scratch(self):
+        context, _ = self._dynamics.create_contexts()
+        return AbstractValue.Make(_ObserverScratch(context))
+
+    def _calc_scratch(self, context, abstract_value):
+        scratch = abstract_value.get_mutable_value()
+        x = self._state_port.Eval(context)
+        if not np.all(np.isfinite(x)):
+            raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
+        n = NUM_JOINTS
+        q, qdot = x[:n], x[n:]
+        plant, c = self._dynamics.plant, scratch.context
+        plant.SetPositions(c, q)
+        plant.SetVelocities(c, qdot)
+        scratch.M = plant.CalcMassMatrix(c)
+        g = -plant.CalcGravityGeneralizedForces(c)
+        C = self._dynamics.coriolis_matrix(c, q, qdot) if self._include_coriolis else None
+        scratch.h = momentum_rate_model(g, C, qdot, self._include_coriolis)
+        scratch.J = self._dynamics.tcp_jacobian(c)
+
+    # --- The update. ---------------------------------------------------------------------------
+
+    def _update(self, context, discrete_state):
+        n = NUM_JOINTS
+        scratch = self._model_cache.Eval(context)
+        p = generalized_momentum(scratch.M, self._state_port.Eval(context)[n:])
+        tau = self._torque_port.Eval(context)
+        memory = context.get_discrete_state(self._memory_index).get_value()
+        if memory[-1] > 0.0:
+            p_prev, h_prev, tau_prev = memory[:n], memory[n:2 * n], memory[2 * n:3 * n]
+            tau_ext = external_torque_over_step(
+                p_prev, p, h_prev, scratch.h,
+                torque_over_step(tau_prev, tau, self._torque_sampling), self._period)
+            r = observer_step(context.get_discrete_state(self._r_index).get_value(),
+                              tau_ext, self._pole)
+            if not np.all(np.isfinite(r)):
+                raise FloatingPointError(
+                    f"{self.get_name()}: non-finite estimate at t = {context.get_time():.4f}")
+            discrete_state.set_value(self._r_index, r)
+            discrete_state.set_value(self._wrench_index, wrench_from_joint_torque(
+                scratch.J, r, self._wrench_damping))
+        discrete_state.set_value(self._memory_index, np.concatenate([p, scratch.h, tau, [1.0]]))
