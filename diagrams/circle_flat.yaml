@@ -1,7 +1,12 @@
 # The hybrid force-impedance controller (seed eq. (15)-(19)) pressing 10 N on the table while
 # the TCP runs a fast circle (0.55 m/s) in the free directions. The robot starts on the
-# surface (approach: null); switch controllers with
+# surface (approach: null). The idealized setting of the seed's Simulation 1: ideal joint
+# torques, the true contact wrench, no measurement delay. Switch controllers with
 #   --scenario-text 'controller: !Conventional {}'
+torque_loop: !IdealTorque {}
+sensing:
+  force_source: !GroundTruth {}
+  measurement_delay: false
 surface: !Plane {}
 controller: !HybridForceImpedance {}     # Table I, experiment gains
 approach: null

@@ -34,7 +34,9 @@ from .activation import ActivationBlender, ActivationSettings
 from .force_pi import ForcePIController
 from .kinematics import UnreachableError, solve_tcp_pose
 from .resources import make_parser
-from .sensors import ContactWrenchSensor
+from .ft_sensor import WristForceTorqueSensor
+from .observer import MomentumObserver as MomentumObserverSystem
+from .sensors import ContactWrenchSensor, SampledSensor
 from .torque_loop import make_torque_loop
 from .surfaces import Surface, surface_from_shape
 from .trajectories import (DesiredForceSource, DesiredMotionSource, DesiredTrajectory,
@@ -103,7 +105,7 @@ def _impedance_settings(gains: sc.ImpedanceGains, q0: np.ndarray) -> ImpedanceSe
 
 def _make_controller(c, scenario: sc.Scenario, dynamics, surface, q0):
     """The LeafSystem of controller spec `c` (one of scenario.Controller)."""
-    settings = _impedance_settings(getattr(c, "gains", sc.ImpedanceGains()), q0)
+    settings = _impedance_settings(scenario.impedance, q0)
     common = dict(dynamics=dynamics, surface=surface, settings=settings,
                   period=1.0 / scenario.controller_rate,
                   max_condition=scenario.max_jbar_condition,
@@ -128,7 +130,10 @@ def _plan_trajectory(scenario, dynamics, surface):
     """The desired trajectory and the initial joint angles; checks reachability first."""
     context = dynamics.plant.CreateDefaultContext()
     q_seed = np.deg2rad(scenario.robot.q0_deg)
-    path = make_path(scenario.path)
+    try:
+        path = make_path(scenario.path, surface, scenario.speed_scale)
+    except ValueError as e:
+        raise sc.ScenarioError(str(e)) from None
     approach = scenario.approach
     if approach is None:
         trajectory = DesiredTrajectory(surface, path, path_start_time=scenario.settle_time)
@@ -188,6 +193,50 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
                  surface=surface_from_shape(inspector.GetShape(surface_geometry), X_WG))
 
 
+def _add_force_source(builder, scenario, scene, ground_truth, measured_state, saturation,
+                      flexible: bool, g0):
+    """The wrench the controllers see (`sensing.force_source`); returns its output port."""
+    source = scenario.sensing.force_source
+    sensing = scenario.sensing
+    period = 1.0 / scenario.controller_rate
+    plant, arm = scene.plant, scene.arm.arm
+    if isinstance(source, sc.GroundTruth):
+        return ground_truth.get_output_port()
+    if isinstance(source, sc.WristFTSensor):
+        ft = builder.AddNamedSystem("wrist_ft_sensor", WristForceTorqueSensor(
+            plant, period, [source.torque_noise_std] * 3 + [source.force_noise_std] * 3,
+            cutoff_hz=source.cutoff_hz or None, seed=sensing.seed))
+        for name, port in [("reaction_forces", plant.get_reaction_forces_output_port()),
+                           ("body_poses", plant.get_body_poses_output_port()),
+                           ("body_spatial_velocities",
+                            plant.get_body_spatial_velocities_output_port()),
+                           ("body_spatial_accelerations",
+                            plant.get_body_spatial_accelerations_output_port())]:
+            builder.Connect(port, ft.GetInputPort(name))
+        return ft.GetOutputPort("wrench")
+    # The observer is the controller's software: it uses the controller's (possibly wrong)
+    # model of the links; with flexible joints the links carry no motor inertia and the
+    # measured link torque is the plant's net actuation, averaged over the step.
+    robot = scenario.robot
+    model, _ = make_arm_model(robot.arm_model, robot.tool_model,
+                              0.0 if flexible else robot.motor_inertia_scale)
+    observer = builder.AddNamedSystem("momentum_observer", MomentumObserverSystem(
+        ArmDynamics(model, scenario.controller_model.tool_mass_scale), period, source.gain,
+        include_coriolis=source.include_coriolis,
+        torque_sampling="trapezoid" if flexible else "zoh"))
+    torque = (plant.get_net_actuation_output_port(arm) if flexible
+              else saturation.get_output_port())
+    if sensing.measurement_delay:
+        torque_sensor = builder.AddNamedSystem("joint_torque_sensor", SampledSensor(
+            NUM_JOINTS, period, [sensing.torque_noise_std] * NUM_JOINTS, sensing.seed + 1,
+            initial=g0))
+        builder.Connect(torque, torque_sensor.get_input_port())
+        torque = torque_sensor.get_output_port()
+    builder.Connect(measured_state, observer.GetInputPort("estimated_state"))
+    builder.Connect(torque, observer.GetInputPort("measured_torque"))
+    return observer.GetOutputPort("external_wrench")
+
+
 def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     """Builds the whole diagram of `scenario`; adds Meshcat visualization if given."""
     builder = DiagramBuilder()
@@ -212,14 +261,25 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
                     sensor.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
     state = plant.get_state_output_port(handles.arm)
+    sensing = scenario.sensing
+    period = 1.0 / scenario.controller_rate
+    measured_state = state
+    if sensing.measurement_delay:
+        sampler = builder.AddNamedSystem("joint_state_sensor", SampledSensor(
+            2 * NUM_JOINTS, period, [sensing.position_noise_std] * NUM_JOINTS
+            + [sensing.velocity_noise_std] * NUM_JOINTS, sensing.seed,
+            initial=np.concatenate([q0, np.zeros(NUM_JOINTS)])))
+        builder.Connect(state, sampler.get_input_port())
+        measured_state = sampler.get_output_port()
+    controllers = []
 
     def add_controller(name, spec):
         system = builder.AddNamedSystem(
             name, _make_controller(spec, scenario, dynamics, surface, q0))
-        builder.Connect(state, system.GetInputPort("estimated_state"))
+        builder.Connect(measured_state, system.GetInputPort("estimated_state"))
         builder.Connect(motion.get_output_port(), system.GetInputPort("desired_motion"))
         builder.Connect(force.get_output_port(), system.GetInputPort("desired_force"))
-        builder.Connect(sensor.get_output_port(), system.GetInputPort("measured_wrench"))
+        controllers.append(system)
         return system
 
     c = scenario.controller
@@ -235,7 +295,7 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
                         measured_force.get_input_port())
         if isinstance(c, sc.HybridForceImpedance):
             pi = builder.AddNamedSystem("force_pi", ForcePIController(
-                kp=c.force_pi.kp, ki=c.force_pi.ki, period=1.0 / scenario.controller_rate,
+                kp=c.force_pi.kp, ki=c.force_pi.ki, period=period,
                 integral_limit=c.force_pi.integral_limit,
                 contact_threshold=c.force_pi.contact_threshold))
             builder.Connect(measured_force.get_output_port(), pi.GetInputPort("measured_force"))
@@ -249,8 +309,7 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
             blender = builder.AddNamedSystem("activation_blender", ActivationBlender(
                 ActivationSettings(threshold=a.threshold, dwell=a.dwell,
                                    blend_time=a.blend_time, loss_threshold=a.loss_threshold,
-                                   loss_timeout=a.loss_timeout),
-                period=1.0 / scenario.controller_rate))
+                                   loss_timeout=a.loss_timeout), period=period))
             builder.Connect(measured_force.get_output_port(),
                             blender.GetInputPort("measured_force"))
             builder.Connect(approach.GetOutputPort("actuation"),
@@ -263,30 +322,35 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
                                         Saturation(-limits["torque"], limits["torque"]))
     builder.Connect(command, saturation.get_input_port())
     applied = saturation.get_output_port()
-    measured_torque = applied
-    if isinstance(scenario.torque_loop, sc.FlexibleJoint):
-        g0 = dynamics.evaluate(*dynamics.create_contexts(), q0, np.zeros(NUM_JOINTS)).g
+    flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
+    g0 = dynamics.evaluate(*dynamics.create_contexts(), q0, np.zeros(NUM_JOINTS)).g
+    if flexible:
         loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
             scenario.torque_loop.drive, 1.0 / scenario.torque_loop_rate, q0, g0))
         builder.Connect(applied, loop.GetInputPort("commanded_torque"))
         builder.Connect(state, loop.GetInputPort("link_state"))
         applied = loop.GetOutputPort("link_torque")
-        measured_torque = loop.GetOutputPort("measured_torque")
     builder.Connect(applied, plant.get_actuation_input_port(handles.arm))
 
-    period = 1.0 / scenario.log_rate
+    wrench = _add_force_source(builder, scenario, scene, sensor, measured_state, saturation,
+                               flexible, g0)
+    for system in controllers:
+        builder.Connect(wrench, system.GetInputPort("measured_wrench"))
+
+    log_period = 1.0 / scenario.log_rate
     loggers = {}
     for name, port in [("state", state),
                        ("commanded_torque", command),
                        ("applied_torque", applied),
                        ("contact_wrench", sensor.get_output_port()),
+                       ("measured_wrench", wrench),
                        ("desired_motion", motion.get_output_port()),
                        ("desired_force", force.get_output_port()),
                        ("diagnostics", controller.GetOutputPort("diagnostics")),
                        ("activation", activation)]:
         if port is None:
             continue
-        loggers[name] = LogVectorOutput(port, builder, period)
+        loggers[name] = LogVectorOutput(port, builder, log_period)
         loggers[name].set_name(f"log_{name}")
 
     if meshcat is not None:

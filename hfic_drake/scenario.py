@@ -12,6 +12,7 @@ every user error stops before a simulation starts.
 """
 
 
+import copy
 import dataclasses as dc
 import math
 import typing
@@ -90,7 +91,8 @@ Surface = Plane | Cylinder
 
 @dc.dataclass
 class ImpedanceGains:
-    """Cartesian impedance of the free directions (seed Table I, experiment column)."""
+    """Cartesian impedance of the free directions (seed Table I, experiment column), shared
+    by every controller of a scenario so that comparisons differ only in the force law."""
 
     translational_stiffness: float = 1500.0  # [N/m]
     rotational_stiffness: float = 300.0  # [Nm/rad]
@@ -107,7 +109,6 @@ class CartesianImpedance:
 
     Closes contact by a set-point below the surface (the approach's `depth`)."""
 
-    gains: ImpedanceGains = dc.field(default_factory=ImpedanceGains)
     normal_stiffness: float = 1500.0  # [N/m] along the surface normal
 
 
@@ -125,7 +126,6 @@ class ForcePI:
 class HybridForceImpedance:
     """The seed's hybrid force-impedance controller, eq. (15)-(19), plus (20)."""
 
-    gains: ImpedanceGains = dc.field(default_factory=ImpedanceGains)
     force_pi: ForcePI = dc.field(default_factory=ForcePI)
     # Ablations of eq. (19): the velocity coupling Lambda (J M^-1 C - Jdot) qdot, and the
     # coupling with the external forces of the free directions.
@@ -138,7 +138,6 @@ class Conventional:
     """The baseline: Cartesian impedance with zero normal stiffness plus an explicit force
     PID loop, seed eq. (3)-(6); gravity compensation only."""
 
-    gains: ImpedanceGains = dc.field(default_factory=ImpedanceGains)
     kp: float = 0.0  # [-] K_fp
     ki: float = 0.0  # [1/s] K_fi
     kd: float = 0.0  # [s] K_fd, on the low-passed force error
@@ -192,16 +191,45 @@ class Hold:
 
 @dc.dataclass
 class Circle:
-    """A circle in the surface coordinates (u, v), run at constant speed between smooth ramps."""
+    """A circle in the surface coordinates (u, v), run at constant speed between smooth ramps;
+    it starts at angle 0, (center_u + radius, center_v)."""
 
     center_uv: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])  # [m, m]
     radius: float = 0.08  # [m]
-    peak_speed: float = 0.5  # [m/s] TCP speed on the circle
+    peak_speed: float = 0.5  # [m/s] TCP speed at cruise (times the scenario's speed_scale)
     revolutions: float = 3.0
     ramp_time: float = 0.5  # [s] smooth speed-up and slow-down
 
 
-SurfacePath = Hold | Circle
+@dc.dataclass
+class Lissajous:
+    """u = c_u + A_u sin(a th), v = c_v + A_v sin(b th) with th(t) rising smoothly to a
+    constant rate; frequency_ratio [1, 2] is a figure-eight (the seed's Exp. 1 and 3). The
+    rate is set so that the TCP's fastest point moves at peak_speed on the surface."""
+
+    center_uv: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    amplitude_uv: list[float] = dc.field(default_factory=lambda: [0.12, 0.06])
+    frequency_ratio: list[float] = dc.field(default_factory=lambda: [1.0, 2.0])
+    peak_speed: float = 0.5  # [m/s] (times the scenario's speed_scale)
+    revolutions: float = 3.0  # periods of th
+    ramp_time: float = 0.5  # [s]
+
+
+@dc.dataclass
+class Arc:
+    """Back-and-forth sweeps along a circular arc: the polar angle is
+    center_angle + half_angle sin(th), so the TCP stops smoothly at each end (Exp. 2)."""
+
+    center_uv: list[float] = dc.field(default_factory=lambda: [-0.1, 0.0])  # circle centre
+    radius: float = 0.2  # [m]
+    center_angle_deg: float = 0.0
+    half_angle_deg: float = 30.0
+    peak_speed: float = 0.3  # [m/s] at the middle of the arc (times speed_scale)
+    revolutions: float = 2.0  # back-and-forth sweeps
+    ramp_time: float = 0.5  # [s]
+
+
+SurfacePath = Hold | Circle | Lissajous | Arc
 
 
 @dc.dataclass
@@ -224,6 +252,48 @@ class ForceSteps:
 
 
 DesiredForce = ConstantForce | ForceSteps
+
+
+# ---------------------------------------------------------------------------------------------
+# Sensing: what the controllers see.
+
+
+@dc.dataclass
+class GroundTruth:
+    """The contact wrench from the plant's contact results (no sensor)."""
+
+
+@dc.dataclass
+class MomentumObserver:
+    """The generalized-momentum observer of the external joint torque (observer.py), mapped
+    to the TCP wrench; from the sampled joint state and the joint torque."""
+
+    gain: float = 100.0  # [1/s] K_O, the estimate is tau_ext low-passed at K_O
+    include_coriolis: bool = True  # ablation: False drops the C^T qdot term
+
+
+@dc.dataclass
+class WristFTSensor:
+    """A force-torque sensor between flange and tool (ft_sensor.py), tool load removed."""
+
+    force_noise_std: float = 0.0  # [N]
+    torque_noise_std: float = 0.0  # [Nm]
+    cutoff_hz: float = 0.0  # first-order low-pass; 0: none
+
+
+ForceSource = MomentumObserver | WristFTSensor | GroundTruth
+
+
+@dc.dataclass
+class Sensing:
+    force_source: ForceSource = dc.field(default_factory=MomentumObserver)
+    # Sample the joint state (and the observer's joint torque) at the controller rate and
+    # hold it: one controller tick of measurement delay, as on the robot.
+    measurement_delay: bool = True
+    position_noise_std: float = 0.0  # [rad] white, per sample
+    velocity_noise_std: float = 0.0  # [rad/s]
+    torque_noise_std: float = 0.0  # [Nm]
+    seed: int = 0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -257,6 +327,7 @@ class Scenario:
 
     robot: Robot = dc.field(default_factory=Robot)
     controller_model: ControllerModel = dc.field(default_factory=ControllerModel)
+    impedance: ImpedanceGains = dc.field(default_factory=ImpedanceGains)
     surface: Surface = dc.field(default_factory=Plane)
     controller: Controller = dc.field(default_factory=HybridForceImpedance)
     # None: the robot starts on the surface at the path start (inverse kinematics from q0)
@@ -264,8 +335,10 @@ class Scenario:
     approach: Approach | None = dc.field(default_factory=Approach)
     settle_time: float = 0.3  # [s]
     path: SurfacePath = dc.field(default_factory=Hold)
+    speed_scale: float = 1.0  # multiplies the path's peak_speed (hfic speed-limit varies it)
     desired_force: DesiredForce = dc.field(default_factory=ConstantForce)
-    torque_loop: TorqueLoop = dc.field(default_factory=IdealTorque)
+    torque_loop: TorqueLoop = dc.field(default_factory=FlexibleJoint)
+    sensing: Sensing = dc.field(default_factory=Sensing)
     duration: float = 3.0  # [s] simulated time
     controller_rate: float = 1000.0  # [Hz] seed Sec. IV
     torque_loop_rate: float = 3000.0  # [Hz] seed Sec. IV; also the plant's step
@@ -276,6 +349,11 @@ class Scenario:
             discrete_contact_approximation="lagged",
             contact_model="hydroelastic_with_fallback",
         ))
+    # `hfic compare` runs each variant: a name and the YAML applied on top of this scenario.
+    variants: dict[str, str] = dc.field(default_factory=lambda: {
+        "hybrid": "controller: !HybridForceImpedance {}",
+        "conventional": "controller: !Conventional {}",
+    })
     # Stop with an error when cond(J_bar) exceeds this; otherwise a damped inverse is used.
     max_jbar_condition: float = 1.0e4
     stop_on_singularity: bool = False
@@ -363,6 +441,13 @@ def _check_node(node, schema, where: str, source: str) -> None:
         if not isinstance(node, dict):
             raise ScenarioError(f"{source}: '{where}' must be a Transform mapping")
         return
+    if origin is dict:
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{source}: '{where}' must be a mapping, got {node!r}")
+        for key, item in node.items():
+            _check_node(key, args[0], f"{where} key", source)
+            _check_node(item, args[1], f"{where}.{key}", source)
+        return
     if origin is list:
         if not isinstance(node, list):
             raise ScenarioError(f"{source}: '{where}' must be a list, got {node!r}")
@@ -409,10 +494,18 @@ def _parse_text(text: str, source: str, defaults: Scenario) -> Scenario:
         raise ScenarioError(f"{source}: a scenario must be a mapping of Scenario fields")
     _check_node(data, Scenario, "", source)
     try:
+        # A file's `variants` replace the defaults instead of adding to them.
         return yaml_load_typed(schema=Scenario, data=text, defaults=defaults,
-                               allow_schema_with_no_yaml=True)
+                               allow_schema_with_no_yaml=True, retain_map_defaults=False)
     except (RuntimeError, ValueError, TypeError) as e:
         raise ScenarioError(f"{source}: {e}") from None
+
+
+def apply_scenario_text(scenario: Scenario, text: str, source: str) -> Scenario:
+    """A copy of `scenario` with the YAML `text` applied on top, checked."""
+    result = _parse_text(text, source, copy.deepcopy(scenario))
+    validate_scenario(result, source)
+    return result
 
 
 def load_scenario(path: str | Path | None = None, scenario_text: str = "") -> Scenario:
@@ -466,9 +559,8 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
     _require(source, "max_jbar_condition", s.max_jbar_condition, 10.0, 1e12)
     _require(source, "controller_model.tool_mass_scale", s.controller_model.tool_mass_scale,
              0.0, 10.0, True)
+    _validate_gains(source, "impedance", s.impedance)
     c = s.controller
-    if not isinstance(c, GravityCompensation):
-        _validate_gains(source, "controller.gains", c.gains)
     if isinstance(c, CartesianImpedance):
         _require(source, "controller.normal_stiffness", c.normal_stiffness, 0.0, 1e5, True)
     elif isinstance(c, HybridForceImpedance):
@@ -490,7 +582,6 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
         _require(source, "approach.duration", a.duration, 0.05, 60.0)
         _require(source, "approach.depth", a.depth, 0.0, 0.05)
         _require(source, "approach.hold", a.hold, 0.0, 60.0)
-        _validate_gains(source, "approach.controller.gains", a.controller.gains)
         _require(source, "approach.controller.normal_stiffness", a.controller.normal_stiffness,
                  0.0, 1e5, True)
         b = a.activation
@@ -504,14 +595,40 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
     if isinstance(p, Hold):
         if len(p.uv) != 2:
             raise ScenarioError(f"{source}: 'path.uv' needs 2 surface coordinates")
-    elif isinstance(p, Circle):
-        if len(p.center_uv) != 2:
-            raise ScenarioError(f"{source}: 'path.center_uv' needs 2 surface coordinates")
-        _require(source, "path.radius", p.radius, 0.0, 0.5, True)
+    else:
+        for name in ("center_uv", "amplitude_uv", "frequency_ratio"):
+            if hasattr(p, name) and len(getattr(p, name)) != 2:
+                raise ScenarioError(f"{source}: 'path.{name}' needs 2 values")
+        for name, low, high in (("radius", 0.0, 0.5), ("half_angle_deg", 0.0, 180.0)):
+            if hasattr(p, name):
+                _require(source, f"path.{name}", getattr(p, name), low, high, True)
+        if isinstance(p, Lissajous):
+            for i in range(2):
+                _require(source, f"path.amplitude_uv[{i}]", p.amplitude_uv[i], 0.0, 2.0)
+                _require(source, f"path.frequency_ratio[{i}]", p.frequency_ratio[i], 0.0, 10.0,
+                         True)
         _require(source, "path.peak_speed", p.peak_speed, 0.0, 5.0, True)
         _require(source, "path.revolutions", p.revolutions, 0.0, 1000.0, True)
         _require(source, "path.ramp_time", p.ramp_time, 0.01, 60.0)
+    _require(source, "speed_scale", s.speed_scale, 0.0, 20.0, True)
     _require(source, "settle_time", s.settle_time, 0.0, 60.0)
+    z = s.sensing
+    for name in ("position_noise_std", "velocity_noise_std", "torque_noise_std"):
+        _require(source, f"sensing.{name}", getattr(z, name), 0.0, 10.0)
+    _require(source, "sensing.seed", z.seed, 0, 2 ** 31)
+    if (z.position_noise_std or z.velocity_noise_std or z.torque_noise_std) and \
+            not z.measurement_delay:
+        raise ScenarioError(f"{source}: sensing noise needs 'sensing.measurement_delay: "
+                            "true' (the noise is added by the sampling sensors)")
+    f = z.force_source
+    if isinstance(f, MomentumObserver):
+        _require(source, "sensing.force_source.gain", f.gain, 0.0, 1e5, True)
+    elif isinstance(f, WristFTSensor):
+        _require(source, "sensing.force_source.force_noise_std", f.force_noise_std, 0.0, 100.0)
+        _require(source, "sensing.force_source.torque_noise_std", f.torque_noise_std, 0.0,
+                 10.0)
+        _require(source, "sensing.force_source.cutoff_hz", f.cutoff_hz, 0.0,
+                 s.controller_rate / 2)
     if isinstance(s.torque_loop, FlexibleJoint):
         drive = s.torque_loop.drive
         try:

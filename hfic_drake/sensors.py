@@ -1,4 +1,4 @@
-"""Ground-truth contact wrench from the plant's contact results.
+"""Sensors: the ground-truth contact wrench, and the 1 kHz sampling of joint signals.
 
 .. pydrake_system::
 
@@ -67,3 +67,36 @@ class ContactWrenchSensor(LeafSystem):
             elif info.bodyA_index() == self._body:
                 add(-f, info.contact_point())
         output.SetFromVector(np.concatenate([torque, force]))
+
+
+def sample_noise(std: np.ndarray, seed: int, time: float, period: float) -> np.ndarray:
+    """White Gaussian noise of the sample at `time`, drawn from
+    `numpy.random.default_rng([seed, round(time / period)])`: a pure function of the seed and
+    the tick, so runs repeat exactly and cloned contexts never share a generator."""
+    if not np.any(std > 0.0):
+        return np.zeros_like(std)
+    return std * np.random.default_rng([seed, int(round(time / period))]).standard_normal(
+        len(std))
+
+
+class SampledSensor(LeafSystem):
+    """Samples a vector signal at the controller rate, adds seeded white noise, and holds it:
+    a system ticking at the same instants reads the previous sample, so the sensor adds one
+    tick of measurement delay (the controller's view on the robot).
+
+    Ports: input `signal` (n), output `measurement` (n)."""
+
+    def __init__(self, size: int, period: float, noise_std, seed: int, initial):
+        """`initial`: the reading before the first sample (the signal's initial value, so
+        that systems initialized from it at t = 0 see the true start)."""
+        super().__init__()
+        self._std = np.broadcast_to(np.asarray(noise_std, dtype=float), (size,)).copy()
+        self._seed, self._period = int(seed), period
+        self._input = self.DeclareVectorInputPort("signal", size)
+        state = self.DeclareDiscreteState(np.asarray(initial, dtype=float))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._sample)
+        self.DeclareStateOutputPort("measurement", state)
+
+    def _sample(self, context, discrete_state):
+        noise = sample_noise(self._std, self._seed, context.get_time(), self._period)
+        discrete_state.set_value(0, self._input.Eval(context) + noise)

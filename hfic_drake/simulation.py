@@ -37,6 +37,7 @@ class SimulationResult:
     R_tcp: np.ndarray  # (N, 3, 3) TCP orientation, world
     V_tcp: np.ndarray  # (N, 6) TCP twist [omega; v], world
     contact_wrench: np.ndarray  # (N, 6) [m; f] on the tool at the TCP from the plant [Nm, N]
+    measured_wrench: np.ndarray  # (N, 6) the same as the controllers see it (force source)
     normal_force: np.ndarray  # (N,) force pressed into the surface, along -n [N]
     phi: np.ndarray  # (N,) signed distance TCP -> surface (negative: pad compressed) [m]
     surface_uv: np.ndarray  # (N, 2) surface coordinates of the TCP
@@ -47,6 +48,8 @@ class SimulationResult:
     F_desired: np.ndarray  # (N,) [N]
     diagnostics: np.ndarray  # (N, 4) controllers.DIAGNOSTICS
     activation: np.ndarray  # (N,) alpha of the activation blending (1: the force controller)
+    torque_limits: np.ndarray  # (7,) [Nm]
+    velocity_limits: np.ndarray  # (7,) [rad/s]
     path_start_time: float  # [s] when the path (the fast phase) begins
     path_end_time: float  # [s]
     duration: float  # [s] simulated time
@@ -142,7 +145,7 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
         scenario_yaml=scenario_yaml, controller=type(station.controller).__name__,
         t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
         tau_applied=log("applied_torque")[1], p_tcp=p, R_tcp=R, V_tcp=V,
-        contact_wrench=wrench, normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
+        contact_wrench=wrench, measured_wrench=log("measured_wrench")[1], normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
         phi=coords[:, 2], surface_uv=coords[:, :2], p_desired=p_des,
         R_desired=desired[:, 3:12].reshape(-1, 3, 3),
         V_desired=np.concatenate([desired[:, 15:18], desired[:, 12:15]], axis=1),
@@ -150,6 +153,7 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
         diagnostics=log("diagnostics")[1],
         activation=(log("activation")[1][:, 0] if "activation" in station.loggers
                     else np.full(N, 1.0)),
+        torque_limits=station.limits["torque"], velocity_limits=station.limits["velocity"],
         path_start_time=station.trajectory.path_start_time,
         path_end_time=station.trajectory.end_time, duration=duration, wall_time_s=wall,
         realtime_factor=duration / wall if wall > 0 else float("inf"))

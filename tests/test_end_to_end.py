@@ -26,3 +26,38 @@ def test_flexible_joint_loop_keeps_the_fast_circle_in_contact():
     assert r.normal_force[r.t > 0.3].min() > 5.0  # in contact throughout
     assert e["force_rms_error_N"] < 0.1 * 10.0
     assert np.abs(r.v).max() < 3.0 and np.all(np.isfinite(r.tau_applied))
+
+
+REALISTIC = ("torque_loop: !FlexibleJoint {}\n"
+             "sensing: {force_source: !MomentumObserver {gain: 100.0}, measurement_delay: true}\n")
+
+
+def test_observer_matches_the_contact_while_pressing():
+    """Steady pressing (impedance approach, then hold): the observer's normal force against
+    the plant's contact results."""
+    r = simulate(load_scenario(diagrams_dir() / "approach_flat.yaml", REALISTIC),
+                 progress=False)
+    rest = r.t > 2.0
+    true_force = r.contact_wrench[rest, 5]
+    error = r.measured_wrench[rest, 5] - true_force
+    rms = np.sqrt(np.mean(error ** 2)) / np.mean(true_force)
+    print(f"observer while pressing: normal force {np.mean(true_force):.3f} N, "
+          f"RMS error {100 * rms:.3f} %")
+    assert np.mean(true_force) > 5.0
+    assert rms < 0.05
+
+
+def test_end_to_end_with_the_observer_and_flexible_joints():
+    """Approach under impedance, contact, blend, then the fast circle, with the observer as
+    the only force source and the flexible-joint torque loop."""
+    text = REALISTIC + ("controller: !HybridForceImpedance {}\n"
+                        "approach: {duration: 1.5, depth: 0.005, hold: 0.6}\nduration: 4.3\n")
+    r = simulate(load_scenario(CIRCLE, text), progress=False)
+    e = force_errors(r)
+    true_force = r.contact_wrench[phase_mask(r), 5]
+    observer_error = np.sqrt(np.mean((r.measured_wrench[phase_mask(r), 5] - true_force) ** 2))
+    print(f"end to end (observer, flexible joints, delay): force RMS error "
+          f"{e['force_rms_error_N']:.4f} N ({10 * e['force_rms_error_N']:.2f} % of F_des), "
+          f"max {e['force_max_error_N']:.4f} N; observer RMS error {observer_error:.4f} N")
+    assert np.all(r.activation[phase_mask(r)] == 1.0)
+    assert e["force_rms_error_N"] < 0.1 * 10.0

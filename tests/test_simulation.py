@@ -65,7 +65,9 @@ def test_logs_hold_what_the_issue_lists(pressing):
                         ("V_tcp", (N, 6)), ("contact_wrench", (N, 6)), ("p_desired", (N, 3)),
                         ("F_desired", (N,))]:
         assert getattr(r, name).shape == shape, name
-    assert np.all(np.abs(r.tau_applied) <= np.abs(r.tau_commanded) + 1e-12)
+    # At rest the link-side torque of the flexible-joint loop equals the command.
+    rest = r.t > r.t[-1] - 0.3
+    np.testing.assert_allclose(r.tau_applied[rest], r.tau_commanded[rest], atol=0.05)
 
 
 def test_cli_run_writes_log_and_summary(tmp_path, capsys):
@@ -86,6 +88,6 @@ def test_cli_run_writes_log_and_summary(tmp_path, capsys):
 
 def test_cli_reports_bad_scenario(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("controller: !HybridForceImpedance {gains: {damping_ratio: 9}}\n")
+    bad.write_text("impedance: {damping_ratio: 9}\n")
     assert main(["run", str(bad)]) == 2
-    assert "controller.gains.damping_ratio" in capsys.readouterr().err
+    assert "impedance.damping_ratio" in capsys.readouterr().err
