@@ -2,6 +2,10 @@
 
     hfic run [SCENARIO] [--scenario-text YAML] [--duration S] [--out DIR]
              [--graphviz FILE] [--json FILE]
+    hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
+             [--out DIR] [--json FILE]
+    hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--low X] [--high Y]
+             [--iterations N] [--json FILE]
 """
 
 import argparse
@@ -35,6 +39,105 @@ def format_summary(values: dict) -> str:
                      for key, label, fmt in _SUMMARY_ROWS)
 
 
+COMPARISON_ROWS = [
+    ("force_rms_error_N", "force RMS error [N]", "{:.4f}"),
+    ("force_max_error_N", "force max error [N]", "{:.4f}"),
+    ("force_mean_error_N", "force mean error [N]", "{:+.4f}"),
+    ("contact_loss_count", "contact-loss phases", "{:d}"),
+    ("contact_loss_time_s", "contact-loss time [s]", "{:.3f}"),
+    ("max_lift_off_m", "max lift-off [m]", "{:.4f}"),
+    ("max_penetration_m", "max pad compression [m]", "{:.4f}"),
+    ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}"),
+    ("peak_tcp_speed_m_s", "peak TCP speed [m/s]", "{:.3f}"),
+    ("peak_tcp_angular_speed_rad_s", "peak TCP angular speed [rad/s]", "{:.3f}"),
+    ("peak_joint_speed_norm_rad_s", "peak ||qdot|| [rad/s]", "{:.3f}"),
+    ("torque_saturation_time_s", "torque saturation [s]", "{:.3f}"),
+    ("velocity_saturation_time_s", "velocity saturation [s]", "{:.3f}"),
+]
+
+
+def format_comparison(table: dict[str, dict]) -> str:
+    """Rows: metrics; columns: variants."""
+    names = list(table)
+    width = max(len(label) for _, label, _ in COMPARISON_ROWS)
+    col = max(12, *(len(n) for n in names))
+    lines = [f"  {'':<{width}}  " + "  ".join(f"{n:>{col}}" for n in names)]
+    for key, label, fmt in COMPARISON_ROWS:
+        lines.append(f"  {label:<{width}}  " + "  ".join(
+            f"{fmt.format(table[n][key]):>{col}}" for n in names))
+    return "\n".join(lines)
+
+
+def _load(args):
+    scenario = load_scenario(args.scenario, args.scenario_text)
+    if getattr(args, "duration", None) is not None:
+        if not args.duration > 0:
+            raise ScenarioError(f"--duration must be positive, got {args.duration}")
+        scenario.duration = args.duration
+    return scenario
+
+
+def _variants(args, scenario):
+    if not args.variants:
+        return list(scenario.variants)
+    names = [n.strip() for n in args.variants.split(",") if n.strip()]
+    unknown = [n for n in names if n not in scenario.variants]
+    if unknown:
+        raise ScenarioError(f"--variants: unknown {unknown}; the scenario has: "
+                            + ", ".join(scenario.variants))
+    return names
+
+
+def _compare(args) -> int:
+    from .compare import compare
+    from .figures import comparison_figure
+    from .scenario import Cylinder
+
+    scenario = _load(args)
+    names = _variants(args, scenario)
+    runs = compare(scenario, names)
+    table = {name: metrics for name, (_, metrics) in runs.items()}
+    stem = Path(args.scenario).stem
+    print(f"{stem}: path phase {runs[names[0]][0].path_start_time:.3f} ... "
+          f"{runs[names[0]][0].path_end_time:.3f} s")
+    print(format_comparison(table))
+    cylinder = isinstance(scenario.surface, Cylinder)
+    figure = comparison_figure({n: r for n, (r, _) in runs.items()}, stem,
+                               Path(args.out) / f"{stem}_compare.png",
+                               ("x [m]", "beta [rad]") if cylinder else ("x [m]", "y [m]"),
+                               metric_coordinates=not cylinder)
+    print(f"wrote the figure to {figure}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(table, indent=2) + "\n")
+        print(f"wrote the table to {args.json}")
+    return 0
+
+
+def _speed_limit(args) -> int:
+    from .compare import speed_limit
+
+    scenario = _load(args)
+    if not 0.0 < args.low < args.high:
+        raise ScenarioError(f"need 0 < --low < --high, got {args.low}, {args.high}")
+    out = {}
+    for name in _variants(args, scenario):
+        print(f"searching the speed limit of '{name}' ...", flush=True)
+        limit = speed_limit(scenario, name, args.low, args.high, args.iterations)
+        out[name] = {"speed_scale": limit.speed_scale,
+                     "stopped_at_actuator_limit": limit.stopped_at_actuator_limit,
+                     "limited_by": limit.limited_by, **limit.metrics}
+    print(f"{'variant':>14}  {'speed_scale':>11}  {'limited by':>14}  {'TCP [m/s]':>9}  "
+          f"{'omega [rad/s]':>13}  {'||qdot|| [rad/s]':>16}")
+    for name, v in out.items():
+        print(f"{name:>14}  {v['speed_scale']:>11.4f}  {v['limited_by']:>14}  "
+              f"{v['peak_tcp_speed_m_s']:>9.3f}  {v['peak_tcp_angular_speed_rad_s']:>13.3f}  "
+              f"{v['peak_joint_speed_norm_rad_s']:>16.3f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        print(f"wrote the result to {args.json}")
+    return 0
+
+
 def _add_scenario_arguments(parser):
     parser.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO),
                         help="scenario YAML file (default: diagrams/approach_flat.yaml)")
@@ -49,11 +152,7 @@ def _run(args) -> int:
     from .builder import build_diagram
     from .simulation import run_station
 
-    scenario = load_scenario(args.scenario, args.scenario_text)
-    if args.duration is not None:
-        if not args.duration > 0:
-            raise ScenarioError(f"--duration must be positive, got {args.duration}")
-        scenario.duration = args.duration
+    scenario = _load(args)
     station = build_diagram(scenario)
     if args.graphviz:
         Path(args.graphviz).write_text(station.diagram.GetGraphvizString(max_depth=2))
@@ -82,6 +181,22 @@ def main(argv=None) -> int:
     run.add_argument("--graphviz", default=None, help="write the diagram as Graphviz")
     run.add_argument("--json", default=None, help="write the summary as JSON")
     run.set_defaults(func=_run)
+    comp = commands.add_parser("compare", help="run the scenario's controller variants side by "
+                               "side: table and figure")
+    _add_scenario_arguments(comp)
+    comp.add_argument("--variants", default="", help="comma-separated subset of the variants")
+    comp.add_argument("--out", default="out", help="folder of the figure (default: out)")
+    comp.add_argument("--json", default=None, help="write the table as JSON")
+    comp.set_defaults(func=_compare)
+    speed = commands.add_parser("speed-limit", help="bisect the speed scale for the fastest "
+                                "run without contact loss, per variant")
+    _add_scenario_arguments(speed)
+    speed.add_argument("--variants", default="", help="comma-separated subset of the variants")
+    speed.add_argument("--low", type=float, default=0.25, help="smallest speed scale tried")
+    speed.add_argument("--high", type=float, default=4.0, help="largest speed scale tried")
+    speed.add_argument("--iterations", type=int, default=5, help="bisection steps")
+    speed.add_argument("--json", default=None, help="write the result as JSON")
+    speed.set_defaults(func=_speed_limit)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -27,6 +27,46 @@ def force_errors(result: SimulationResult, mask: np.ndarray | None = None) -> di
             "force_mean_error_N": float(error.mean())}
 
 
+def contact_loss_phases(result: SimulationResult, mask: np.ndarray | None = None,
+                        threshold: float = CONTACT_THRESHOLD_N) -> list[tuple[float, float]]:
+    """Intervals [t0, t1] within `mask` (default: the path phase) where the true normal
+    force is below `threshold` or the pad tip has left the surface (phi > 0)."""
+    mask = phase_mask(result) if mask is None else mask
+    lost = mask & ((result.normal_force < threshold) | (result.phi > 0.0))
+    edges = np.diff(np.concatenate([[0], lost.astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(float(result.t[a]), float(result.t[b])) for a, b in zip(starts, ends)]
+
+
+def comparison_metrics(result: SimulationResult, mask: np.ndarray | None = None) -> dict:
+    """The metrics of `hfic compare` over `mask` (default: the path phase, after blending);
+    keys documented in the README."""
+    mask = phase_mask(result) if mask is None else mask
+    period = float(np.median(np.diff(result.t)))
+    phases = contact_loss_phases(result, mask)
+    # Position error in the desired tool frame, whose x and y axes are the surface tangents.
+    tangential = np.einsum("nji,nj->ni", result.R_desired, result.p_tcp - result.p_desired)
+    torque_saturated = np.any(np.abs(result.tau_commanded) >= result.torque_limits - 1e-9,
+                              axis=1)
+    velocity_saturated = np.any(np.abs(result.v) >= result.velocity_limits, axis=1)
+    return {
+        **force_errors(result, mask),
+        "contact_loss_count": len(phases),
+        "contact_loss_time_s": float(sum(t1 - t0 + period for t0, t1 in phases)),
+        "max_penetration_m": float(max(0.0, -result.phi[mask].min())),
+        "max_lift_off_m": float(max(0.0, result.phi[mask].max())),
+        "tracking_rms_error_m": float(np.sqrt(np.mean(
+            np.sum(tangential[mask, :2] ** 2, axis=1)))),
+        "tracking_max_error_m": float(np.linalg.norm(tangential[mask, :2], axis=1).max()),
+        "peak_tcp_speed_m_s": float(np.linalg.norm(result.V_tcp[mask, 3:], axis=1).max()),
+        "peak_tcp_angular_speed_rad_s": float(
+            np.linalg.norm(result.V_tcp[mask, :3], axis=1).max()),
+        "peak_joint_speed_norm_rad_s": float(np.linalg.norm(result.v[mask], axis=1).max()),
+        "torque_saturation_time_s": float(torque_saturated[mask].sum() * period),
+        "velocity_saturation_time_s": float(velocity_saturated[mask].sum() * period),
+    }
+
+
 def summary(result: SimulationResult) -> dict:
     """The run summary printed by `hfic run` and written by `--json`."""
     in_contact = result.normal_force > CONTACT_THRESHOLD_N

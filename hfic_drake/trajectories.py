@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .control_laws import DesiredMotion, orientation_error
-from .scenario import Circle, ConstantForce, ForceSteps, Hold
+from .scenario import Arc, Circle, ConstantForce, ForceSteps, Hold, Lissajous
 
 _FD_STEP = 1e-4  # [s] central-difference step for velocities and accelerations
 
@@ -49,21 +49,28 @@ class HoldPath:
         return self._uv
 
 
-class CirclePath:
-    """A circle in (u, v) starting at angle 0, with minimum-jerk speed ramps: the angular
-    rate rises smoothly to peak_speed / radius, cruises, and falls smoothly to rest."""
+class CurvePath:
+    """A closed or back-and-forth curve (u, v) = shape(th) on the surface, with th(t) rising
+    by a minimum-jerk ramp to a constant rate, cruising, and falling smoothly to rest after
+    `cycles` periods of 2 pi. The rate makes the fastest point of the curve move at
+    `peak_speed` [m/s] on the surface (its metric is measured through surface.point)."""
 
-    def __init__(self, spec: Circle):
-        self._center = np.array(spec.center_uv, dtype=float)
-        self._radius = spec.radius
-        self._rate = spec.peak_speed / spec.radius
-        self._ramp = spec.ramp_time
-        self._angle = 2.0 * np.pi * spec.revolutions
+    _SAMPLES = 720
+
+    def __init__(self, shape, surface, peak_speed: float, cycles: float, ramp_time: float,
+                 name: str = "path"):
+        self._shape = shape
+        self._ramp = ramp_time
+        self._angle = 2.0 * np.pi * cycles
+        th = np.linspace(0.0, 2.0 * np.pi, self._SAMPLES + 1)
+        points = np.array([surface.point(*shape(a)) for a in th])
+        max_metric = (np.linalg.norm(np.diff(points, axis=0), axis=1) / np.diff(th)).max()
+        self._rate = peak_speed / max_metric
         cruise_angle = self._angle - self._rate * self._ramp
         if cruise_angle < 0.0:
             raise ValueError(
-                f"path: {spec.revolutions} revolutions are too few to reach peak_speed "
-                f"{spec.peak_speed} m/s within ramp_time {spec.ramp_time} s; need at least "
+                f"{name}: {cycles} revolutions are too few to reach peak_speed {peak_speed} m/s "
+                f"within ramp_time {ramp_time} s; need at least "
                 f"{self._rate * self._ramp / (2 * np.pi):.3f}")
         self._cruise = cruise_angle / self._rate
         self.duration = 2.0 * self._ramp + self._cruise
@@ -78,15 +85,40 @@ class CirclePath:
         return self._angle - rate * ramp * _min_jerk_integral((self.duration - t) / ramp)
 
     def uv(self, t: float) -> np.ndarray:
-        a = self.angle(t)
-        return self._center + self._radius * np.array([np.cos(a), np.sin(a)])
+        return self._shape(self.angle(t))
 
 
-def make_path(spec):
+def _circle(spec: Circle):
+    c, r = np.array(spec.center_uv, dtype=float), spec.radius
+    return lambda th: c + r * np.array([np.cos(th), np.sin(th)])
+
+
+def _lissajous(spec: Lissajous):
+    c, A = np.array(spec.center_uv, dtype=float), np.array(spec.amplitude_uv, dtype=float)
+    a, b = spec.frequency_ratio
+    return lambda th: c + A * np.array([np.sin(a * th), np.sin(b * th)])
+
+
+def _arc(spec: Arc):
+    c, r = np.array(spec.center_uv, dtype=float), spec.radius
+    mid, half = np.deg2rad(spec.center_angle_deg), np.deg2rad(spec.half_angle_deg)
+
+    def shape(th):
+        phi = mid + half * np.sin(th)
+        return c + r * np.array([np.cos(phi), np.sin(phi)])
+    return shape
+
+
+_SHAPES = {Circle: _circle, Lissajous: _lissajous, Arc: _arc}
+
+
+def make_path(spec, surface, speed_scale: float = 1.0):
+    """The runtime path of a scenario's `path` spec on `surface`."""
     if isinstance(spec, Hold):
         return HoldPath(spec)
-    if isinstance(spec, Circle):
-        return CirclePath(spec)
+    if type(spec) in _SHAPES:
+        return CurvePath(_SHAPES[type(spec)](spec), surface, spec.peak_speed * speed_scale,
+                         spec.revolutions, spec.ramp_time, name=f"path !{type(spec).__name__}")
     raise TypeError(f"unsupported path {type(spec).__name__}")
 
 

@@ -27,8 +27,9 @@ def test_scenario_loads_and_runs(path):
 
 
 MALFORMED = {
-    "unknown_key.yaml": ("controller: !HybridForceImpedance\n  gains: {stifness: 3}\n",
-                         "controller.gains.stifness"),
+    "unknown_key.yaml": ("impedance:\n  stifness: 3\n", "impedance.stifness"),
+    "unknown_nested_key.yaml": ("controller: !HybridForceImpedance\n  force_pi: {k_p: 3}\n",
+                                "controller.force_pi.k_p"),
     "wrong_type.yaml": ("duration: three seconds\n", "'duration' must be a number"),
     "bad_tag.yaml": ("surface: !Sphere {}\n", "unknown tag !Sphere"),
     "out_of_range.yaml": ("controller: !Conventional\n  kp: -1.0\n", "'controller.kp'"),

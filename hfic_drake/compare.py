@@ -1,0 +1,82 @@
+"""Running a scenario's controller variants side by side, and searching the speed limit.
+
+`compare` runs every entry of `scenario.variants` (a name and the YAML applied on top of the
+scenario) on the same trajectory and returns the results with `metrics.comparison_metrics`.
+`speed_limit` bisects the scenario's `speed_scale` per variant for the fastest run without
+contact loss, and stops at the actuator limits (torque or joint-velocity saturation).
+"""
+
+import dataclasses as dc
+
+from .metrics import comparison_metrics
+from .scenario import Scenario, ScenarioError, apply_scenario_text
+from .simulation import SimulationResult, simulate
+
+
+def variant_scenario(scenario: Scenario, name: str, **overrides) -> Scenario:
+    """The scenario of one variant, with dataclass-field overrides (e.g. speed_scale)."""
+    if name not in scenario.variants:
+        raise ScenarioError(f"variants: no variant '{name}'; the scenario has: "
+                            + ", ".join(scenario.variants))
+    return apply_scenario_text(dc.replace(scenario, **overrides), scenario.variants[name],
+                               f"variants.{name}")
+
+
+def compare(scenario: Scenario, names=None, progress: bool = True,
+            log=print) -> dict[str, tuple[SimulationResult, dict]]:
+    """Runs the variants (all by default); returns name -> (result, metrics)."""
+    runs = {}
+    for name in names or list(scenario.variants):
+        log(f"running variant '{name}' ...")
+        result = simulate(variant_scenario(scenario, name), progress=progress)
+        runs[name] = (result, comparison_metrics(result))
+    return runs
+
+
+@dc.dataclass
+class SpeedLimit:
+    variant: str
+    speed_scale: float  # the fastest scale found without contact loss
+    stopped_at_actuator_limit: bool  # the search ended on saturation, not on contact loss
+    limited_by: str  # "contact loss", "actuator limit" or "search range"
+    metrics: dict  # comparison_metrics of the run at speed_scale
+
+
+def _fails(metrics: dict) -> str | None:
+    if metrics["torque_saturation_time_s"] > 0.0 or metrics["velocity_saturation_time_s"] > 0.0:
+        return "actuator limit"
+    if metrics["contact_loss_count"] > 0:
+        return "contact loss"
+    return None
+
+
+def speed_limit(scenario: Scenario, name: str, low: float, high: float, iterations: int,
+                progress: bool = True, log=print) -> SpeedLimit:
+    """Bisects speed_scale in [low, high] for variant `name`: the largest scale whose run
+    keeps contact throughout the path phase and never saturates an actuator."""
+
+    def run(scale):
+        result = simulate(variant_scenario(scenario, name, speed_scale=scale),
+                          progress=progress)
+        metrics = comparison_metrics(result)
+        failure = _fails(metrics)
+        log(f"  {name}: speed_scale {scale:.4f}: peak TCP speed "
+            f"{metrics['peak_tcp_speed_m_s']:.3f} m/s, joint-speed norm "
+            f"{metrics['peak_joint_speed_norm_rad_s']:.3f} rad/s -> {failure or 'ok'}")
+        return metrics, failure
+
+    top_metrics, top_failure = run(high)
+    if top_failure is None:
+        return SpeedLimit(name, high, False, "search range", top_metrics)
+    good_metrics, failure = run(low)
+    if failure is not None:
+        return SpeedLimit(name, 0.0, failure == "actuator limit", failure, good_metrics)
+    good, bad, bad_failure = low, high, top_failure
+    for _ in range(iterations):
+        middle = 0.5 * (good + bad)
+        metrics, failure = run(middle)
+        if failure is None:
+            good, good_metrics = middle, metrics
+        else:
+            bad, bad_failure = middle, failure
+    return SpeedLimit(name, good, bad_failure == "actuator limit", bad_failure, good_metrics)
