@@ -39,6 +39,7 @@ from .observer import MomentumObserver as MomentumObserverSystem
 from .sensors import ContactWrenchSensor, SampledSensor
 from .torque_loop import make_torque_loop
 from .surfaces import Surface, surface_from_shape
+from .visualization import add_desired_visuals
 from .trajectories import (DesiredForceSource, DesiredMotionSource, DesiredTrajectory,
                            ForceProfile, make_path)
 
@@ -356,6 +357,8 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
         ContactVisualizer.AddToBuilder(builder, plant, meshcat)
+        add_desired_visuals(builder, meshcat, trajectory, motion.get_output_port(),
+                            force.get_output_port())
 
     diagram = builder.Build()
     diagram.set_name("hfic_" + type(c).__name__)

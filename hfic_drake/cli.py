@@ -1,16 +1,18 @@
 """The `hfic` command line.
 
     hfic run [SCENARIO] [--scenario-text YAML] [--duration S] [--out DIR]
-             [--graphviz FILE] [--json FILE]
+             [--graphviz FILE] [--json FILE] [--meshcat [--meshcat-port P]] [--html FILE]
     hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
-             [--out DIR] [--json FILE]
+             [--out DIR] [--json FILE] [--html DIR]
     hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--low X] [--high Y]
              [--iterations N] [--json FILE]
 """
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from .metrics import summary
@@ -95,7 +97,7 @@ def _compare(args) -> int:
 
     scenario = _load(args)
     names = _variants(args, scenario)
-    runs = compare(scenario, names)
+    runs = compare(scenario, names, html_dir=args.html)
     table = {name: metrics for name, (_, metrics) in runs.items()}
     stem = Path(args.scenario).stem
     print(f"{stem}: path phase {runs[names[0]][0].path_start_time:.3f} ... "
@@ -152,13 +154,24 @@ def _run(args) -> int:
     from .builder import build_diagram
     from .simulation import run_station
 
+    from . import visualization
+
     scenario = _load(args)
-    station = build_diagram(scenario)
+    meshcat = (visualization.start_meshcat(port=args.meshcat_port)
+               if args.meshcat or args.html else None)
+    station = build_diagram(scenario, meshcat=meshcat)
     if args.graphviz:
         Path(args.graphviz).write_text(station.diagram.GetGraphvizString(max_depth=2))
         print(f"wrote the diagram's Graphviz to {args.graphviz}")
     print(f"simulating {args.scenario} for {scenario.duration:.3f} s ...", flush=True)
-    result = run_station(station, scenario.duration)
+    hook = None if meshcat is None else visualization.recording_hook(
+        meshcat, set_visualizations_while_recording=args.meshcat)
+    result = run_station(station, scenario.duration, before_run=hook)
+    if args.html:
+        size = visualization.record_to_html(meshcat, args.html)
+        print(f"wrote the playback page to {args.html} ({size / 1e6:.2f} MB)")
+    elif meshcat is not None:
+        visualization.publish_recording(meshcat)
     values = summary(result)
     print(format_summary(values))
     out = Path(args.out)
@@ -167,6 +180,14 @@ def _run(args) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(values, indent=2) + "\n")
         print(f"wrote the summary to {args.json}")
+    if args.meshcat:
+        stop = threading.Event()
+        # An explicit handler: the default one may have been replaced by a native library.
+        signal.signal(signal.SIGINT, lambda *_: stop.set())
+        print(f"Meshcat keeps serving the run at {meshcat.web_url()} (Ctrl-C to stop)",
+              flush=True)
+        while not stop.wait(0.2):
+            pass
     return 0
 
 
@@ -180,6 +201,13 @@ def main(argv=None) -> int:
     run.add_argument("--out", default="out", help="folder for the .npz log (default: out)")
     run.add_argument("--graphviz", default=None, help="write the diagram as Graphviz")
     run.add_argument("--json", default=None, help="write the summary as JSON")
+    run.add_argument("--meshcat", action="store_true",
+                     help="serve the live view in Meshcat (localhost); keeps serving after the "
+                     "run until Ctrl-C")
+    run.add_argument("--meshcat-port", type=int, default=None,
+                     help="Meshcat port (default: the first free one from 7000)")
+    run.add_argument("--html", default=None,
+                     help="record the run and write it as a standalone page")
     run.set_defaults(func=_run)
     comp = commands.add_parser("compare", help="run the scenario's controller variants side by "
                                "side: table and figure")
@@ -187,6 +215,8 @@ def main(argv=None) -> int:
     comp.add_argument("--variants", default="", help="comma-separated subset of the variants")
     comp.add_argument("--out", default="out", help="folder of the figure (default: out)")
     comp.add_argument("--json", default=None, help="write the table as JSON")
+    comp.add_argument("--html", default=None,
+                      help="record each variant and write DIR/<variant>.html pages")
     comp.set_defaults(func=_compare)
     speed = commands.add_parser("speed-limit", help="bisect the speed scale for the fastest "
                                 "run without contact loss, per variant")

@@ -7,10 +7,13 @@ contact loss, and stops at the actuator limits (torque or joint-velocity saturat
 """
 
 import dataclasses as dc
+from pathlib import Path
 
+from . import visualization
+from .builder import build_diagram
 from .metrics import comparison_metrics
 from .scenario import Scenario, ScenarioError, apply_scenario_text
-from .simulation import SimulationResult, simulate
+from .simulation import SimulationResult, run_station, simulate
 
 
 def variant_scenario(scenario: Scenario, name: str, **overrides) -> Scenario:
@@ -22,13 +25,25 @@ def variant_scenario(scenario: Scenario, name: str, **overrides) -> Scenario:
                                f"variants.{name}")
 
 
-def compare(scenario: Scenario, names=None, progress: bool = True,
-            log=print) -> dict[str, tuple[SimulationResult, dict]]:
-    """Runs the variants (all by default); returns name -> (result, metrics)."""
+def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
+            html_dir=None) -> dict[str, tuple[SimulationResult, dict]]:
+    """Runs the variants (all by default); returns name -> (result, metrics). With
+    `html_dir`, each run is recorded in Meshcat and saved as `html_dir/<name>.html`."""
     runs = {}
     for name in names or list(scenario.variants):
         log(f"running variant '{name}' ...")
-        result = simulate(variant_scenario(scenario, name), progress=progress)
+        variant = variant_scenario(scenario, name)
+        if html_dir is None:
+            result = simulate(variant, progress=progress)
+        else:
+            meshcat = visualization.start_meshcat(port=0)
+            station = build_diagram(variant, meshcat=meshcat)
+            result = run_station(station, variant.duration, progress,
+                                 before_run=visualization.recording_hook(meshcat))
+            page = Path(html_dir) / f"{name}.html"
+            page.parent.mkdir(parents=True, exist_ok=True)
+            size = visualization.record_to_html(meshcat, page)
+            log(f"wrote the playback page {page} ({size / 1e6:.2f} MB)")
         runs[name] = (result, comparison_metrics(result))
     return runs
 

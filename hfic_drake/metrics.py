@@ -12,7 +12,11 @@ CONTACT_THRESHOLD_N = 0.5  # [N] below this normal force the tool counts as out 
 
 def phase_mask(result: SimulationResult, start: float | None = None,
                end: float | None = None) -> np.ndarray:
-    """Samples with start <= t <= end (default: the path phase)."""
+    """Samples with start <= t <= end. By default the path phase (the fast phase, after the
+    approach and the blending), or the whole run if it ended before the path began (short
+    smoke runs)."""
+    if start is None and end is None and result.t[-1] < result.path_start_time:
+        return np.ones(len(result.t), dtype=bool)
     start = result.path_start_time if start is None else start
     end = result.path_end_time if end is None else end
     return (result.t >= start - 1e-9) & (result.t <= end + 1e-9)
