@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: run test bench clean
+.PHONY: run test bench reproduce clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -13,14 +13,19 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
+# The seed's headline result: Experiment 3, hybrid vs conventional on the cylinder.
 run: $(STAMP)
-	$(BIN)/hfic run diagrams/approach_flat.yaml --out out
+	$(BIN)/hfic compare diagrams/exp3_cylinder_fast.yaml --out out --json out/exp3_cylinder_fast.json --html out/exp3_cylinder_fast
 
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py
+
+# Re-simulates Section IV (about 20 minutes) and rewrites REPRODUCTION.md.
+reproduce: $(STAMP)
+	$(BIN)/python -m hfic_drake.reproduction --run
 
 clean:
 	rm -rf out .pytest_cache

@@ -21,7 +21,8 @@ from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVis
 from pydrake.multibody.meshcat import ContactVisualizer
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Saturation
+from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, MatrixGain,
+                                        Saturation)
 
 from . import scenario as sc
 from .arm import (NUM_JOINTS, TCP_FRAME, TOOL_BODY, ArmDynamics, ArmHandles, add_arm,
@@ -287,6 +288,7 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     controller = add_controller("controller", c)
     command = controller.GetOutputPort("actuation")
     activation = None
+    integrators = []  # inputs of the force loops' conditional integration
     if isinstance(c, (sc.HybridForceImpedance, sc.Conventional)):
         select = np.zeros((1, NUM_JOINTS))
         select[0, 0] = 1.0  # F_Phi^ext, the first of (F_Phi, F_x, F_v)^ext
@@ -303,6 +305,9 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
             builder.Connect(force.get_output_port(), pi.GetInputPort("desired_force"))
             builder.Connect(pi.GetOutputPort("force_feedback"),
                             controller.GetInputPort("force_feedback"))
+            integrators.append(pi.GetInputPort("activation"))
+        else:
+            integrators.append(controller.GetInputPort("activation"))
         if scenario.approach is not None:
             # The approach's impedance controller closes contact; the blender hands over.
             approach = add_controller("approach_controller", scenario.approach.controller)
@@ -318,6 +323,11 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
             builder.Connect(command, blender.GetInputPort("force_actuation"))
             command = blender.GetOutputPort("actuation")
             activation = blender.GetOutputPort("activation")
+        else:
+            activation = builder.AddNamedSystem("full_activation",
+                                                ConstantVectorSource([1.0])).get_output_port()
+        for port in integrators:
+            builder.Connect(activation, port)
     limits = joint_limits(plant)
     saturation = builder.AddNamedSystem("torque_limits",
                                         Saturation(-limits["torque"], limits["torque"]))

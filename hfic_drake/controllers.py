@@ -209,7 +209,10 @@ class ConventionalController(TaskSpaceController):
     acts on a first-order low-passed force). Gravity compensation only: no inertia,
     Coriolis or coupling compensation.
 
-    Extra discrete state: [integral of the force error, low-passed force error]."""
+    Extra input `activation` (1): alpha of the activation blending (1 without an approach);
+    the integral advances by alpha e dt, so it does not wind up while the impedance
+    controller closes contact. Extra discrete state: [integral of the force error,
+    low-passed force error]."""
 
     def __init__(self, dynamics, surface, settings, period, force_loop: ForceLoopGains,
                  **kwargs):
@@ -218,6 +221,7 @@ class ConventionalController(TaskSpaceController):
         # Discrete first-order low-pass, exact for a held input: y += (1 - e^{-w T})(u - y).
         self._alpha = 1.0 - np.exp(-2.0 * np.pi * force_loop.derivative_cutoff_hz * period)
         self._loop_index = self.DeclareDiscreteState(2)
+        self._activation_port = self.DeclareVectorInputPort("activation", 1)
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         integral, filtered = context.get_discrete_state(self._loop_index).get_value()
@@ -225,7 +229,8 @@ class ConventionalController(TaskSpaceController):
         filtered_next = filtered + self._alpha * (F_err - filtered)
         F_err_dot = (filtered_next - filtered) / self._period
         g = self._loop
-        integral_next = integral + F_err * self._period
+        alpha = float(self._activation_port.Eval(context)[0])
+        integral_next = integral + alpha * F_err * self._period
         if g.ki > 0.0:  # anti-windup: |K_fi * integral| <= integral_limit
             integral_next = np.clip(integral_next, -g.integral_limit / g.ki,
                                     g.integral_limit / g.ki)

@@ -6,12 +6,16 @@
     input_ports:
     - measured_force
     - desired_force
+    - activation
     output_ports:
     - force_feedback
 
 - `measured_force` (1): F_Phi^ext, the measured constraint force (the controller's
   `external_task_force`, first component) [N].
 - `desired_force` (1): F^des(t) [N].
+- `activation` (1): alpha of the activation blending (1 without an approach): the integral
+  advances by alpha e dt, so it does not wind up while the impedance controller closes
+  contact (conditional integration).
 - `force_feedback` (1): F_PI = -k_P e - k_I int e, e = F_Phi^ext - F^des, to be added to
   F_Phi^ctrl (the hybrid controller's `force_feedback` input).
 
@@ -36,6 +40,7 @@ class ForcePIController(LeafSystem):
         self._contact_threshold = contact_threshold
         self._measured = self.DeclareVectorInputPort("measured_force", 1)
         self._desired = self.DeclareVectorInputPort("desired_force", 1)
+        self._activation = self.DeclareVectorInputPort("activation", 1)
         self._integral_index = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
@@ -54,7 +59,8 @@ class ForcePIController(LeafSystem):
             integral = 0.0
         else:
             integral = context.get_discrete_state(self._integral_index).get_value()[0]
-            integral += (F_meas - F_des) * self._period
+            alpha = float(self._activation.Eval(context)[0])
+            integral += alpha * (F_meas - F_des) * self._period
             if self._ki > 0.0:
                 bound = self._integral_limit / self._ki
                 integral = float(np.clip(integral, -bound, bound))

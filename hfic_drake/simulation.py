@@ -75,10 +75,15 @@ class SimulationResult:
 
 
 def _progress(fraction: float, t: float, duration: float, wall: float) -> None:
+    """A bar redrawn in place on a terminal; into a file, a line per quarter."""
     width = 30
     filled = int(round(width * fraction))
-    sys.stderr.write(f"\r[{'#' * filled}{'-' * (width - filled)}] {100 * fraction:5.1f}% "
-                     f"t = {t:6.3f} / {duration:.3f} s, wall {wall:6.1f} s")
+    text = (f"[{'#' * filled}{'-' * (width - filled)}] {100 * fraction:5.1f}% "
+            f"t = {t:6.3f} / {duration:.3f} s, wall {wall:6.1f} s")
+    if sys.stderr.isatty():
+        sys.stderr.write("\r" + text)
+    elif int(4 * fraction) > int(4 * (fraction - _CHUNK / duration)):
+        sys.stderr.write(text + "\n")
     sys.stderr.flush()
 
 
@@ -103,7 +108,7 @@ def run_station(station: Station, duration: float, progress: bool = True,
             _progress(t / duration, t, duration, wall)
             shown = True
     wall = time.perf_counter() - start
-    if shown:
+    if shown and sys.stderr.isatty():
         sys.stderr.write("\n")
     return _collect(station, context, wall, duration)
 

@@ -141,7 +141,28 @@ class Plane(Surface):
         return self._origin + float(u) * self._R[:, 0] + float(v) * self._R[:, 1]
 
 
-class Cylinder(Surface):
+class _RadialSurface(Surface):
+    """A surface at constant distance `_radius` from a centre set (a line, a point):
+    phi = rho - r, grad phi = n, Hess phi = (P - n n^T) / rho with P the projector onto the
+    directions in which rho varies. Subclasses provide `_radial(p) -> (., n, rho)` and P."""
+
+    _radius: float
+    _tangent_projector: np.ndarray
+
+    def phi(self, p_W) -> float:
+        _, _, rho = self._radial(p_W)
+        return rho - self._radius
+
+    def gradient(self, p_W) -> np.ndarray:
+        _, n, _ = self._radial(p_W)
+        return n
+
+    def hessian(self, p_W) -> np.ndarray:
+        _, n, rho = self._radial(p_W)
+        return (self._tangent_projector - np.outer(n, n)) / rho
+
+
+class Cylinder(_RadialSurface):
     """An infinite circular cylinder (the controller never reaches its ends).
 
     Coordinates (u, v, phi) = (x, beta, rho - radius): x = a.(p - c) the axial position (m),
@@ -174,6 +195,7 @@ class Cylinder(Surface):
         self._e2 = _frozen(np.cross(self._a, self._e1))
         # I - a a^T projects onto the plane normal to the axis; every query needs it.
         self._radial_projector = _frozen(np.eye(3) - np.outer(self._a, self._a))
+        self._tangent_projector = self._radial_projector
 
     def _radial(self, p_W) -> tuple[float, np.ndarray, float]:
         """(x, n, rho): axial position, radial outward unit vector and distance to the axis."""
@@ -184,18 +206,6 @@ class Cylinder(Surface):
             raise ValueError(f"p_W = {p_W} lies on the cylinder axis, "
                              "where the normal is undefined")
         return float(self._a @ d), radial / rho, rho
-
-    def phi(self, p_W) -> float:
-        _, _, rho = self._radial(p_W)
-        return rho - self._radius
-
-    def gradient(self, p_W) -> np.ndarray:
-        _, n, _ = self._radial(p_W)
-        return n
-
-    def hessian(self, p_W) -> np.ndarray:
-        _, n, rho = self._radial(p_W)
-        return (self._radial_projector - np.outer(n, n)) / rho
 
     def frame(self, p_W) -> np.ndarray:
         _, n, _ = self._radial(p_W)
@@ -218,7 +228,7 @@ class Cylinder(Surface):
                 + self._radius * (np.cos(beta) * self._e1 + np.sin(beta) * self._e2))
 
 
-class Sphere(Surface):
+class Sphere(_RadialSurface):
     """A sphere; phi = |p - c| - radius.
 
     Coordinates (u, v, phi) = (azimuth, elevation, phi) (rad, rad, m) of p - c in the world frame:
@@ -237,6 +247,7 @@ class Sphere(Surface):
 
     def __init__(self, center_W, radius):
         self._center = _frozen(_vector3(center_W, "center_W"))
+        self._tangent_projector = _frozen(np.eye(3))
         self._radius = float(radius)
         if not self._radius > 0.0:
             raise ValueError(f"radius must be positive, got {radius}")
@@ -252,18 +263,6 @@ class Sphere(Surface):
     @staticmethod
     def _reference(n: np.ndarray) -> np.ndarray:
         return _WORLD_Z if abs(n[2]) <= _POLE_COS else _WORLD_X
-
-    def phi(self, p_W) -> float:
-        _, _, rho = self._radial(p_W)
-        return rho - self._radius
-
-    def gradient(self, p_W) -> np.ndarray:
-        _, n, _ = self._radial(p_W)
-        return n
-
-    def hessian(self, p_W) -> np.ndarray:
-        _, n, rho = self._radial(p_W)
-        return (np.eye(3) - np.outer(n, n)) / rho
 
     def frame(self, p_W) -> np.ndarray:
         _, n, _ = self._radial(p_W)

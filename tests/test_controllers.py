@@ -88,6 +88,8 @@ def test_near_singular_configuration(dynamics):
         fixed_inputs(c, context, q, np.zeros(7), desired, 10.0, np.zeros(6))
         if cls is HybridForceImpedanceController:
             c.GetInputPort("force_feedback").FixValue(context, [0.0])
+        else:
+            c.GetInputPort("activation").FixValue(context, [1.0])
         values = c.EvalUniquePeriodicDiscreteUpdate(context)
         tau = values.get_vector(0).get_value()
         diagnostics = values.get_vector(1).get_value()
@@ -123,6 +125,7 @@ def test_zero_pi_gains_are_bit_identical(dynamics, rng):
     pi_context = pi.CreateDefaultContext()
     pi.GetInputPort("measured_force").FixValue(pi_context, [13.0])
     pi.GetInputPort("desired_force").FixValue(pi_context, [10.0])
+    pi.GetInputPort("activation").FixValue(pi_context, [1.0])
     for _ in range(3):  # with an integral that has run
         pi_context.SetDiscreteState(pi.EvalUniquePeriodicDiscreteUpdate(pi_context))
     feedback = pi.GetOutputPort("force_feedback").Eval(pi_context)
@@ -144,6 +147,11 @@ def test_pi_integrator_resets_and_saturates():
     context = pi.CreateDefaultContext()
     pi.GetInputPort("desired_force").FixValue(context, [10.0])
     pi.GetInputPort("measured_force").FixValue(context, [5.0])  # in contact, 5 N short
+    pi.GetInputPort("activation").FixValue(context, [0.0])  # impedance still in charge
+    for _ in range(100):
+        context.SetDiscreteState(pi.EvalUniquePeriodicDiscreteUpdate(context))
+    assert context.get_discrete_state(0).get_value()[0] == 0.0  # no wind-up
+    pi.GetInputPort("activation").FixValue(context, [1.0])
     for _ in range(1000):
         context.SetDiscreteState(pi.EvalUniquePeriodicDiscreteUpdate(context))
     out = pi.GetOutputPort("force_feedback").Eval(context)[0]

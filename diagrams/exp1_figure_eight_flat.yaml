@@ -1,0 +1,17 @@
+# Seed Experiment 1 (Fig. 4): the tool kept normal to the table while the TCP runs a
+# dynamically demanding figure-eight, peak TCP speed about 0.55 m/s, 10 N pressed. The
+# robot as in the experiments: flexible-joint torque loop, the momentum observer as the only
+# force source, one tick of measurement delay, Table I experiment gains.
+surface: !Plane {}
+approach: {duration: 1.5, depth: 0.005, hold: 0.6}
+path: !Lissajous
+  amplitude_uv: [0.15, 0.08]         # [m] x, y
+  frequency_ratio: [1.0, 2.0]        # a figure-eight
+  peak_speed: 0.55                   # [m/s] seed: about 0.55 m/s
+  revolutions: 1.0
+  ramp_time: 0.5                     # [s]
+desired_force: !ConstantForce {value: 10.0}
+duration: 5.3
+variants:
+  hybrid: "controller: !HybridForceImpedance {}"
+  conventional: "controller: !Conventional {}"

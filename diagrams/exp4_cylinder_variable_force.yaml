@@ -1,0 +1,19 @@
+# Seed Experiment 4 (Fig. 9-10): a complex path on the cylinder in (beta, x) while the
+# desired force moves between 5 and 10 N. Realistic robot: flexible joints, the momentum
+# observer as the only force source, measurement delay; Table I experiment gains.
+surface: !Cylinder {}
+approach: {duration: 1.5, depth: 0.005, hold: 0.6}
+path: !Lissajous
+  amplitude_uv: [0.12, 0.5]          # (x [m], beta [rad])
+  frequency_ratio: [3.0, 2.0]
+  peak_speed: 0.3                    # [m/s]
+  revolutions: 0.5
+  ramp_time: 0.5                     # [s]
+desired_force: !ForceSteps
+  values: [7.5, 10.0, 5.0, 10.0, 5.0]   # [N]
+  times: [0.5, 1.5, 2.5, 3.5]           # [s] after the path starts
+  ramp_time: 0.4                        # [s]
+duration: 6.7
+variants:
+  hybrid: "controller: !HybridForceImpedance {}"
+  conventional: "controller: !Conventional {}"

@@ -1,0 +1,26 @@
+# Seed Simulation 1 (Fig. 3): a constant desired force on the table while the TCP runs a
+# fast circle in the free x/y directions, in the ideal setting of a simulation: ideal joint
+# torques, the true contact wrench, no measurement delay, Table I simulation gains. Compared:
+# the hybrid law, the conventional controller, and the hybrid law with qdot = 0 in the last
+# term of (19) (the seed's ablation). `hfic compare diagrams/sim1_circle_flat.yaml`
+impedance:
+  translational_stiffness: 5000.0    # [N/m] Table I, simulation
+  rotational_stiffness: 500.0        # [Nm/rad] Table I, simulation
+  damping_ratio: 0.7
+surface: !Plane {}
+torque_loop: !IdealTorque {}
+sensing:
+  force_source: !GroundTruth {}
+  measurement_delay: false
+approach: {duration: 1.5, depth: 0.005, hold: 0.6}
+path: !Circle
+  radius: 0.08                       # [m]
+  peak_speed: 0.55                   # [m/s]
+  revolutions: 2.0
+  ramp_time: 0.4                     # [s]
+desired_force: !ConstantForce {value: 10.0}
+duration: 4.7
+variants:
+  hybrid: "controller: !HybridForceImpedance {}"
+  conventional: "controller: !Conventional {}"
+  hybrid_no_velocity_term: "controller: !HybridForceImpedance {velocity_coupling: false}"
