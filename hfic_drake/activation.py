@@ -21,7 +21,8 @@ tau = (1 - alpha) tau_impedance + alpha tau_force.
 
 - `measured_force` (1): F_Phi^ext [N], the measured constraint force.
 - `impedance_actuation` (7), `force_actuation` (7): the two controllers' torques [Nm].
-- `actuation` (7): the blended torque (computed from the inputs, no extra delay).
+- `actuation` (7): the blended torque, with alpha of the last tick (computed from the
+  inputs, no extra delay; constant between ticks like the controllers' torques).
 - `activation` (1): alpha in [0, 1].
 """
 
@@ -33,8 +34,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from .trajectories import min_jerk
 
 # Discrete state layout: [alpha at the start of the current transition, target (0 or 1),
-# start time of the transition, time since the switching condition has held (or -1)].
-_ALPHA0, _TARGET, _T_START, _T_CONDITION = range(4)
+# start time of the transition, time since the switching condition has held (or -1),
+# alpha at the last tick (held until the next one, like the controllers' torques)].
+_ALPHA0, _TARGET, _T_START, _T_CONDITION, _ALPHA = range(5)
 
 
 @dc.dataclass(frozen=True)
@@ -55,14 +57,14 @@ def activation_value(alpha0: float, target: float, t_start: float, t: float,
 def activation_step(state: np.ndarray, force: float, t: float, period: float,
                     s: ActivationSettings) -> np.ndarray:
     """One tick of the switching logic; returns the next state (see the layout above)."""
-    alpha0, target, t_start, t_condition = state
+    alpha0, target, t_start, t_condition, _ = state
     alpha = activation_value(alpha0, target, t_start, t, s.blend_time)
     switching = (force > s.threshold) if target == 0.0 else (force < s.loss_threshold)
     t_condition = (t_condition + period if t_condition >= 0.0 else 0.0) if switching else -1.0
     wait = s.dwell if target == 0.0 else s.loss_timeout
     if t_condition >= wait - 1e-12:
-        return np.array([alpha, 1.0 - target, t, -1.0])
-    return np.array([alpha0, target, t_start, t_condition])
+        return np.array([alpha, 1.0 - target, t, -1.0, alpha])
+    return np.array([alpha0, target, t_start, t_condition, alpha])
 
 
 class ActivationBlender(LeafSystem):
@@ -73,23 +75,20 @@ class ActivationBlender(LeafSystem):
         self._force = self.DeclareVectorInputPort("measured_force", 1)
         self._impedance = self.DeclareVectorInputPort("impedance_actuation", 7)
         self._force_control = self.DeclareVectorInputPort("force_actuation", 7)
-        self._state = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, -1.0]))
+        self._state = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, -1.0, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
             "actuation", BasicVector(7), self._calc_actuation,
             prerequisites_of_calc={self.input_port_ticket(self._impedance.get_index()),
                                    self.input_port_ticket(self._force_control.get_index()),
-                                   self.discrete_state_ticket(self._state),
-                                   self.time_ticket()})
+                                   self.discrete_state_ticket(self._state)})
         self.DeclareVectorOutputPort(
             "activation", BasicVector(1), self._calc_activation,
-            prerequisites_of_calc={self.discrete_state_ticket(self._state),
-                                   self.time_ticket()})
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
 
     def _alpha(self, context) -> float:
-        alpha0, target, t_start, _ = context.get_discrete_state(self._state).get_value()
-        return activation_value(alpha0, target, t_start, context.get_time(),
-                                self._settings.blend_time)
+        """alpha of the last tick: the blended torque is held between ticks."""
+        return context.get_discrete_state(self._state).get_value()[_ALPHA]
 
     def _update(self, context, discrete_state):
         state = context.get_discrete_state(self._state).get_value()

@@ -96,10 +96,6 @@ class RobotTerms:
     def Mdot(self) -> np.ndarray:
         return self.C + self.C.T
 
-    @property
-    def Jdot_qdot(self) -> np.ndarray:
-        return self.Jdot @ self.qdot
-
 
 class ArmDynamics:
     """Evaluates RobotTerms on a plant of arm + tool (e.g. from `make_arm_model`).

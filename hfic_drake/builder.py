@@ -124,7 +124,9 @@ def _make_controller(c, scenario: sc.Scenario, dynamics, surface, q0):
         return ConventionalController(
             force_loop=ForceLoopGains(kp=c.kp, ki=c.ki, kd=c.kd,
                                       derivative_cutoff_hz=c.derivative_cutoff_hz,
-                                      integral_limit=c.integral_limit), **common)
+                                      integral_limit=c.integral_limit,
+                                      contact_threshold=c.contact_threshold),
+            normal_damping_stiffness=c.normal_damping_stiffness, **common)
     raise TypeError(f"unsupported controller {type(c).__name__}")
 
 
@@ -334,7 +336,9 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     builder.Connect(command, saturation.get_input_port())
     applied = saturation.get_output_port()
     flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
-    g0 = dynamics.evaluate(*dynamics.create_contexts(), q0, np.zeros(NUM_JOINTS)).g
+    # The true gravity torque at q0 (the controller's model may be wrong).
+    true_model = ArmDynamics(model_plant)
+    g0 = true_model.evaluate(*true_model.create_contexts(), q0, np.zeros(NUM_JOINTS)).g
     if flexible:
         loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
             scenario.torque_loop.drive, 1.0 / scenario.torque_loop_rate, q0, g0))

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .metrics import summary
 from .resources import diagrams_dir
+from .controllers import SingularityError
 from .scenario import ScenarioError, load_scenario
 
 DEFAULT_SCENARIO = diagrams_dir() / "approach_flat.yaml"
@@ -50,6 +51,7 @@ COMPARISON_ROWS = [
     ("max_lift_off_m", "max lift-off [m]", "{:.4f}"),
     ("max_penetration_m", "max pad compression [m]", "{:.4f}"),
     ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}"),
+    ("tracking_max_error_m", "tracking max error [m]", "{:.4f}"),
     ("peak_tcp_speed_m_s", "peak TCP speed [m/s]", "{:.3f}"),
     ("peak_tcp_angular_speed_rad_s", "peak TCP angular speed [rad/s]", "{:.3f}"),
     ("peak_joint_speed_norm_rad_s", "peak ||qdot|| [rad/s]", "{:.3f}"),
@@ -233,6 +235,9 @@ def main(argv=None) -> int:
     except ScenarioError as e:
         print(f"hfic: error: {e}", file=sys.stderr)
         return 2
+    except (SingularityError, FloatingPointError) as e:  # numerical faults of a run
+        print(f"hfic: the simulation stopped: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

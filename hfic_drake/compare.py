@@ -54,14 +54,15 @@ class SpeedLimit:
     speed_scale: float  # the fastest scale found without contact loss
     stopped_at_actuator_limit: bool  # the search ended on saturation, not on contact loss
     limited_by: str  # "contact loss", "actuator limit" or "search range"
-    metrics: dict  # comparison_metrics of the run at speed_scale
+    metrics: dict  # comparison_metrics of the run at speed_scale (or at `low` if none works)
 
 
 def _fails(metrics: dict) -> str | None:
-    if metrics["torque_saturation_time_s"] > 0.0 or metrics["velocity_saturation_time_s"] > 0.0:
-        return "actuator limit"
+    """Why a run ends the search: contact loss (what is searched for) before saturation."""
     if metrics["contact_loss_count"] > 0:
         return "contact loss"
+    if metrics["torque_saturation_time_s"] > 0.0 or metrics["velocity_saturation_time_s"] > 0.0:
+        return "actuator limit"
     return None
 
 
@@ -83,9 +84,11 @@ def speed_limit(scenario: Scenario, name: str, low: float, high: float, iteratio
     top_metrics, top_failure = run(high)
     if top_failure is None:
         return SpeedLimit(name, high, False, "search range", top_metrics)
-    good_metrics, failure = run(low)
-    if failure is not None:
-        return SpeedLimit(name, 0.0, failure == "actuator limit", failure, good_metrics)
+    low_metrics, failure = run(low)
+    if failure is not None:  # no speed in the range works: the metrics are of the low run
+        return SpeedLimit(name, 0.0, failure == "actuator limit",
+                          f"{failure} already at speed_scale {low}", low_metrics)
+    good_metrics = low_metrics
     good, bad, bad_failure = low, high, top_failure
     for _ in range(iterations):
         middle = 0.5 * (good + bad)

@@ -73,6 +73,7 @@ def task_errors(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion) -> Tas
     ydot_des = ts.W @ twist_des
     # d/dt (W V_des) at the actual surface frame, so that perfect tracking gives x_err = 0.
     yddot_des = ts.Wdot @ twist_des + ts.W @ accel_des
+    # (To first order in the error: the rotation of the surface frame, Wdot e, is left out.)
     ydot = ts.J_y @ terms.qdot
     return TaskErrors(y_err=ts.W @ e_world, ydot_err=ydot - ydot_des, ydot_des=ydot_des,
                       yddot_des=yddot_des)
@@ -92,13 +93,9 @@ def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     return LU @ np.diag(2.0 * zeta * omega) @ LU.T
 
 
-def stiffness_matrix(translational: float, rotational: float, normal: float = None):
-    """Diagonal stiffness of y = (Phi, x) = (normal, 2 tangents, 3 rotations); with
-    `normal` None only the 5x5 block of x."""
-    diag = [translational, translational, rotational, rotational, rotational]
-    if normal is not None:
-        diag = [normal] + diag
-    return np.diag(diag)
+def stiffness_matrix(translational: float, rotational: float) -> np.ndarray:
+    """K_x: the diagonal stiffness of x = (2 tangent translations, 3 rotations)."""
+    return np.diag([translational, translational, rotational, rotational, rotational])
 
 
 # --- Seed eq. (3)-(6): impedance and the conventional force loop. ----------------------------
@@ -109,7 +106,7 @@ def impedance_wrench(K: np.ndarray, D: np.ndarray, y_err, ydot_err) -> np.ndarra
     return -K @ y_err - D @ ydot_err
 
 
-def conventional_force(F_des: float, F_err: float, F_err_dot: float, F_err_int: float,
+def conventional_force(F_des: float, F_err: float, F_err_dot: float, F_err_int: float, *,
                        kp: float, kd: float, ki: float) -> float:
     """Eq. (6): F^des - K_fp F_err - K_fd dF_err/dt - K_fi int F_err, F_err = F^ext - F^des."""
     return F_des - kp * F_err - kd * F_err_dot - ki * F_err_int
@@ -162,6 +159,22 @@ def hybrid_constraint_force(terms: RobotTerms, ts: TaskSpace, F_des: float, F_x:
     return value
 
 
+def advance_integral(integral: float, F_err: float, period: float, alpha: float,
+                     F_meas: float, contact_threshold: float, ki: float,
+                     integral_limit: float) -> float:
+    """One step of the force loops' integral of F_err = F^ext - F^des (eq. (6), (20)):
+    reset to zero out of contact (F_meas < contact_threshold), advanced by alpha F_err T
+    (conditional integration: no wind-up while the activation blending keeps the loop out
+    of charge), and clamped so that |k_I integral| <= integral_limit (anti-windup)."""
+    if F_meas < contact_threshold:
+        return 0.0
+    integral += alpha * F_err * period
+    if ki > 0.0:
+        bound = integral_limit / ki
+        integral = min(max(integral, -bound), bound)
+    return integral
+
+
 def force_pi(F_meas: float, F_des: float, integral: float, kp: float, ki: float) -> float:
     """Eq. (20): F_PI = -k_P (F_Phi^ext - F^des) - k_I int (F_Phi^ext - F^des) dt."""
     return -kp * (F_meas - F_des) - ki * integral
@@ -202,16 +215,22 @@ def hybrid_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion, F_de
 
 
 def impedance_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion,
-                     normal_stiffness: float, F_normal: float, s: ImpedanceSettings):
+                     normal_stiffness: float, F_normal: float, s: ImpedanceSettings,
+                     normal_damping_stiffness: float):
     """Eq. (3)-(5) in the surface frame: a 6-D spring-damper (stiffness `normal_stiffness`
-    along the normal, K_x in the free directions, modal damping with the task inertia
-    Lambda_y) plus the normal force `F_normal` (eq. (5)/(6)), and the null-space term.
-    Gravity compensation only; returns (tau, F_ctrl)."""
+    along the normal, K_x in the free directions) plus the normal force `F_normal` (eq. (5)/
+    (6)), and the null-space term. The positive-definite damping D_y of eq. (4) is designed
+    by double diagonalization with the task inertia Lambda_y for the stiffness with
+    `normal_damping_stiffness` along the normal (the impedance controller: its normal
+    stiffness; the conventional controller, whose normal has no spring: a choice, 0 leaving
+    that mode undamped). Gravity compensation only; returns (tau, F_ctrl)."""
     e = task_errors(terms, ts, desired)
     K = np.zeros((NUM_TASK, NUM_TASK))
-    K[I_PHI, I_PHI] = normal_stiffness
     K[1:, 1:] = s.K_x
-    D = modal_damping(ts.Lambda_y, K, s.damping_ratio)
+    K_design = K.copy()
+    K[I_PHI, I_PHI] = normal_stiffness
+    K_design[I_PHI, I_PHI] = normal_damping_stiffness
+    D = modal_damping(ts.Lambda_y, K_design, s.damping_ratio)
     F_y = impedance_wrench(K, D, e.y_err, e.ydot_err)
     F_y[I_PHI] += F_normal
     F_ctrl = np.concatenate([F_y, [nullspace_term(terms, ts, s)]])

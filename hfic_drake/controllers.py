@@ -1,6 +1,6 @@
 """The controllers as LeafSystems: thin wrappers that read ports and call control_laws.
 
-All three share one structure (`TaskSpaceController`): a discrete update at the controller
+All four share one structure (`TaskSpaceController`): a discrete update at the controller
 rate computes the joint torque from the sampled inputs and stores it as discrete state, which
 the `actuation` output holds between ticks (a zero-order hold). The controller's own model of
 the arm (a MultibodyPlant context and its autodiff twin) lives in a cache entry that depends
@@ -17,6 +17,7 @@ Common ports:
     - desired_force
     - measured_wrench
     - force_feedback (HybridForceImpedanceController only)
+    - activation (ConventionalController only)
     output_ports:
     - actuation
     - diagnostics
@@ -27,6 +28,8 @@ Common ports:
 - `desired_force` (1): F^des(t) [N], pushed into the surface.
 - `measured_wrench` (6): [m; f] exerted on the tool at the TCP by the environment, world frame.
 - `force_feedback` (1): the PI term F_PI of eq. (20), added to F_Phi^ctrl.
+- `activation` (1): alpha of the activation blending, for the conditional integration of
+  the conventional force loop.
 - `actuation` (7): the commanded joint torque [Nm].
 - `diagnostics` (`DIAGNOSTICS`): per tick cond(J_bar), F_Phi^ctrl, the rigid-contact force
   (14) predicted for the commanded torque, and phi(p_TCP).
@@ -64,9 +67,10 @@ class _ModelScratch:
 
 
 class TaskSpaceController(LeafSystem):
-    """Base of the three controllers: ports, the model cache and the periodic update.
+    """Base of the controllers: ports, the model cache and the periodic update.
 
-    Subclasses implement `_control(context, terms, ts, desired, F_des, F_ext)` returning
+    Subclasses implement `_control(context, discrete_state, terms, ts, desired, F_des,
+    F_ext)` returning
     (tau, F_ctrl) and may declare more state."""
 
     def __init__(self, dynamics: ArmDynamics, surface: Surface, settings: ImpedanceSettings,
@@ -167,7 +171,7 @@ class CartesianImpedanceController(TaskSpaceController):
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         return law.impedance_torque(terms, ts, desired, self._normal_stiffness, 0.0,
-                                    self._settings)
+                                    self._settings, self._normal_stiffness)
 
 
 class GravityCompensationController(TaskSpaceController):
@@ -194,13 +198,14 @@ class HybridForceImpedanceController(TaskSpaceController):
                                  self._velocity_coupling, self._external_force_coupling)
 
 
-@dc.dataclass
+@dc.dataclass(kw_only=True)
 class ForceLoopGains:
     kp: float
     ki: float
     kd: float
     derivative_cutoff_hz: float
     integral_limit: float
+    contact_threshold: float
 
 
 class ConventionalController(TaskSpaceController):
@@ -215,9 +220,12 @@ class ConventionalController(TaskSpaceController):
     low-passed force error]."""
 
     def __init__(self, dynamics, surface, settings, period, force_loop: ForceLoopGains,
-                 **kwargs):
+                 normal_damping_stiffness: float = 0.0, **kwargs):
+        """`normal_damping_stiffness`: the stiffness the normal damping is designed for (the
+        normal has no spring; 0 leaves it undamped, scenario.Conventional)."""
         super().__init__(dynamics, surface, settings, period, **kwargs)
         self._loop = force_loop
+        self._normal_damping_stiffness = normal_damping_stiffness
         # Discrete first-order low-pass, exact for a held input: y += (1 - e^{-w T})(u - y).
         self._alpha = 1.0 - np.exp(-2.0 * np.pi * force_loop.derivative_cutoff_hz * period)
         self._loop_index = self.DeclareDiscreteState(2)
@@ -229,12 +237,11 @@ class ConventionalController(TaskSpaceController):
         filtered_next = filtered + self._alpha * (F_err - filtered)
         F_err_dot = (filtered_next - filtered) / self._period
         g = self._loop
-        alpha = float(self._activation_port.Eval(context)[0])
-        integral_next = integral + alpha * F_err * self._period
-        if g.ki > 0.0:  # anti-windup: |K_fi * integral| <= integral_limit
-            integral_next = np.clip(integral_next, -g.integral_limit / g.ki,
-                                    g.integral_limit / g.ki)
-        F_normal = law.conventional_force(F_des, F_err, F_err_dot, integral_next, g.kp, g.kd,
-                                          g.ki)
+        integral_next = law.advance_integral(
+            integral, F_err, self._period, float(self._activation_port.Eval(context)[0]),
+            F_ext[0], g.contact_threshold, g.ki, g.integral_limit)
+        F_normal = law.conventional_force(F_des, F_err, F_err_dot, integral_next, kp=g.kp,
+                                          kd=g.kd, ki=g.ki)
         discrete_state.set_value(self._loop_index, [integral_next, filtered_next])
-        return law.impedance_torque(terms, ts, desired, 0.0, F_normal, self._settings)
+        return law.impedance_torque(terms, ts, desired, 0.0, F_normal, self._settings,
+                                    self._normal_damping_stiffness)

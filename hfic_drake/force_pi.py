@@ -25,10 +25,9 @@ contact) the integral is held at zero, so it restarts clean on the next touch. W
 k_P = k_I = 0 the output is exactly zero.
 """
 
-import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from .control_laws import force_pi
+from .control_laws import advance_integral, force_pi
 
 
 class ForcePIController(LeafSystem):
@@ -55,15 +54,10 @@ class ForcePIController(LeafSystem):
 
     def _update(self, context, discrete_state):
         F_meas, F_des = self._forces(context)
-        if F_meas < self._contact_threshold:
-            integral = 0.0
-        else:
-            integral = context.get_discrete_state(self._integral_index).get_value()[0]
-            alpha = float(self._activation.Eval(context)[0])
-            integral += alpha * (F_meas - F_des) * self._period
-            if self._ki > 0.0:
-                bound = self._integral_limit / self._ki
-                integral = float(np.clip(integral, -bound, bound))
+        integral = advance_integral(
+            context.get_discrete_state(self._integral_index).get_value()[0], F_meas - F_des,
+            self._period, float(self._activation.Eval(context)[0]), F_meas,
+            self._contact_threshold, self._ki, self._integral_limit)
         discrete_state.set_value(self._integral_index, [integral])
 
     def _calc_feedback(self, context, output):

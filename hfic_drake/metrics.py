@@ -34,9 +34,10 @@ def force_errors(result: SimulationResult, mask: np.ndarray | None = None) -> di
 def contact_loss_phases(result: SimulationResult, mask: np.ndarray | None = None,
                         threshold: float = CONTACT_THRESHOLD_N) -> list[tuple[float, float]]:
     """Intervals [t0, t1] within `mask` (default: the path phase) where the true normal
-    force is below `threshold` or the pad tip has left the surface (phi > 0)."""
+    force from the plant's contact results is below `threshold`. (The TCP's distance phi is
+    not used: with the ball pad tilted, its tip lifts while the ball still touches.)"""
     mask = phase_mask(result) if mask is None else mask
-    lost = mask & ((result.normal_force < threshold) | (result.phi > 0.0))
+    lost = mask & (result.normal_force < threshold)
     edges = np.diff(np.concatenate([[0], lost.astype(int), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
     return [(float(result.t[a]), float(result.t[b])) for a, b in zip(starts, ends)]

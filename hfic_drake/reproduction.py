@@ -1,6 +1,6 @@
 """REPRODUCTION.md: the seed's Section IV claims against our measurements.
 
-    python -m hfic_drake.reproduction --run     # simulate (about 20 min on 2 cores), then write
+    python -m hfic_drake.reproduction --run     # simulate (about 20 min, serially), then write
     python -m hfic_drake.reproduction           # rewrite REPRODUCTION.md from stored results
     python -m hfic_drake.reproduction --check   # fail if REPRODUCTION.md is not what they give
 
@@ -28,6 +28,7 @@ EXPERIMENTS = ["sim1_circle_flat", "exp1_figure_eight_flat", "exp2_arc_flat",
                "exp3_cylinder_fast", "exp4_cylinder_variable_force"]
 SPEED_LIMIT = "exp3_cylinder_fast"
 SPEED_RANGE = (0.25, 3.0, 4)  # low, high, bisection steps
+SPEED_LIMIT_VARIANTS = ("hybrid", "conventional")
 
 # Where our setup differs from the seed's, for every row.
 DIFFERENCES = (
@@ -52,7 +53,7 @@ def run_all(results: Path = RESULTS, log=print) -> None:
         log(format_comparison(table))
     scenario = load_scenario(diagrams_dir() / f"{SPEED_LIMIT}.yaml")
     limits = {}
-    for variant in scenario.variants:
+    for variant in SPEED_LIMIT_VARIANTS:
         limit = speed_limit(scenario, variant, *SPEED_RANGE, log=log)
         limits[variant] = {"speed_scale": limit.speed_scale,
                            "stopped_at_actuator_limit": limit.stopped_at_actuator_limit,
@@ -93,7 +94,7 @@ def render(results: Path = RESULTS) -> str:
          holds(exp1["hybrid"]["force_rms_error_N"] < exp1["conventional"]["force_rms_error_N"]),
          "exp1_figure_eight_flat"),
         ("Exp. 2 (Fig. 5): force-feedback gains reduce the conventional error; the hybrid "
-         "error is lower still, and its PI terms matter little",
+         "error is lower than the conventional one with and without them",
          f"force RMS error: conventional {_rms(exp2, 'conventional')} -> with PI "
          f"{_rms(exp2, 'conventional_pi')}; hybrid {_rms(exp2, 'hybrid')} -> with PI "
          f"{_rms(exp2, 'hybrid_pi')}",
@@ -107,8 +108,12 @@ def render(results: Path = RESULTS) -> str:
          f"contact-loss phases: conventional {exp3['conventional']['contact_loss_count']} "
          f"({exp3['conventional']['contact_loss_time_s']:.2f} s, lift-off up to "
          f"{1e3 * exp3['conventional']['max_lift_off_m']:.1f} mm), hybrid "
-         f"{exp3['hybrid']['contact_loss_count']}; peak ||qdot|| "
-         f"{exp3['hybrid']['peak_joint_speed_norm_rad_s']:.2f} rad/s",
+         f"{exp3['hybrid']['contact_loss_count']}; force RMS error hybrid "
+         f"{_rms(exp3, 'hybrid')}, conventional {_rms(exp3, 'conventional')}; peak ||qdot|| "
+         f"{exp3['hybrid']['peak_joint_speed_norm_rad_s']:.2f} rad/s. With its normal "
+         f"direction damped (`conventional_damped`) the conventional controller keeps "
+         f"contact here: {exp3['conventional_damped']['contact_loss_count']} losses, force "
+         f"RMS {_rms(exp3, 'conventional_damped')}",
          holds(exp3["hybrid"]["contact_loss_count"] == 0
                and exp3["conventional"]["contact_loss_count"] > 0),
          "exp3_cylinder_fast"),
@@ -156,7 +161,8 @@ def render(results: Path = RESULTS) -> str:
     for claim, measured, ok, scenario in rows:
         name = scenario.split()[0]
         command = (f"`hfic speed-limit diagrams/{name}.yaml --low {SPEED_RANGE[0]} --high "
-                   f"{SPEED_RANGE[1]} --iterations {SPEED_RANGE[2]}`" if "speed-limit"
+                   f"{SPEED_RANGE[1]} --iterations {SPEED_RANGE[2]} --variants "
+                   f"{','.join(SPEED_LIMIT_VARIANTS)}`" if "speed-limit"
                    in scenario else f"`hfic compare diagrams/{name}.yaml`")
         lines.append(f"| {claim} | {measured} | {ok} | {command} |")
     lines += ["", "## Tables", ""]

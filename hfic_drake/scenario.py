@@ -120,6 +120,11 @@ class ForcePI:
     ki: float = 0.0  # [1/s]
     integral_limit: float = 20.0  # [N] anti-windup clamp of ki * integral
     contact_threshold: float = 1.0  # [N] below this measured force the integrator resets
+    # The stiffness used only to design the damping along the normal, which has no spring:
+    # 0 is the double diagonalization of eq. (4) with the zero normal stiffness (the normal
+    # mode is left undamped, the seed's "zero stiffness and superposition"); e.g. 1500 damps
+    # it like a translational direction.
+    normal_damping_stiffness: float = 0.0  # [N/m]
 
 
 @dc.dataclass
@@ -143,6 +148,12 @@ class Conventional:
     kd: float = 0.0  # [s] K_fd, on the low-passed force error
     derivative_cutoff_hz: float = 20.0  # low-pass of the force before differentiation
     integral_limit: float = 20.0  # [N] anti-windup clamp of ki * integral
+    contact_threshold: float = 1.0  # [N] below this measured force the integrator resets
+    # The stiffness used only to design the damping along the normal, which has no spring:
+    # 0 is the double diagonalization of eq. (4) with the zero normal stiffness (the normal
+    # mode is left undamped, the seed's "zero stiffness and superposition"); e.g. 1500 damps
+    # it like a translational direction.
+    normal_damping_stiffness: float = 0.0  # [N/m]
 
 
 @dc.dataclass
@@ -508,6 +519,25 @@ def apply_scenario_text(scenario: Scenario, text: str, source: str) -> Scenario:
     return result
 
 
+def _check_models(s: Scenario, source: str) -> None:
+    """Every model URL resolves (package://hfic_drake/..., file://..., or a path)."""
+    from .resources import register_package  # (pydrake.multibody only here)
+    from pydrake.multibody.parsing import PackageMap
+
+    package_map = PackageMap()
+    register_package(package_map)
+    for field, url in (("robot.arm_model", s.robot.arm_model),
+                       ("robot.tool_model", s.robot.tool_model),
+                       ("surface.model", s.surface.model)):
+        try:
+            path = Path(package_map.ResolveUrl(url))
+        except Exception as e:  # Drake raises RuntimeError with its own wording
+            raise ScenarioError(f"{source}: '{field}' = {url!r} does not resolve: {e}") \
+                from None
+        if not path.is_file():
+            raise ScenarioError(f"{source}: '{field}' = {url!r}: no such file {path}")
+
+
 def load_scenario(path: str | Path | None = None, scenario_text: str = "") -> Scenario:
     """Reads a scenario file (or the defaults when `path` is None), then applies
     `scenario_text` (YAML) on top, and checks the result."""
@@ -519,7 +549,11 @@ def load_scenario(path: str | Path | None = None, scenario_text: str = "") -> Sc
         scenario = _parse_text(path.read_text(), str(path), scenario)
     if scenario_text:
         scenario = _parse_text(scenario_text, "--scenario-text", scenario)
-    validate_scenario(scenario, str(path) if path is not None else "scenario")
+    source = str(path) if path is not None else "scenario"
+    validate_scenario(scenario, source)
+    _check_models(scenario, source)
+    for name, text in scenario.variants.items():  # fail now, not after other variants ran
+        apply_scenario_text(scenario, text, f"{source}: variants.{name}")
     return scenario
 
 
@@ -546,6 +580,12 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
     if len(s.robot.q0_deg) != 7:
         raise ScenarioError(f"{source}: 'robot.q0_deg' needs 7 joint angles, got "
                             f"{len(s.robot.q0_deg)}")
+    for i, q in enumerate(s.robot.q0_deg):
+        _require(source, f"robot.q0_deg[{i}]", q, -180.0, 180.0)
+    for name in ("uv", "center_uv", "amplitude_uv", "frequency_ratio"):
+        for i, value in enumerate(getattr(s.path, name, [])):
+            if not math.isfinite(value):
+                raise ScenarioError(f"{source}: 'path.{name}[{i}]' must be finite")
     _require(source, "robot.motor_inertia_scale", s.robot.motor_inertia_scale, 0.0, 1.0)
     _require(source, "duration", s.duration, 0.0, 600.0, True)
     _require(source, "controller_rate", s.controller_rate, 100.0, 10000.0)
@@ -577,6 +617,9 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
         _require(source, "controller.derivative_cutoff_hz", c.derivative_cutoff_hz,
                  0.1, s.controller_rate / 2, True)
         _require(source, "controller.integral_limit", c.integral_limit, 0.0, 1000.0)
+        _require(source, "controller.contact_threshold", c.contact_threshold, 0.0, 100.0)
+        _require(source, "controller.normal_damping_stiffness", c.normal_damping_stiffness,
+                 0.0, 1e5)
     if s.approach is not None:
         a = s.approach
         _require(source, "approach.duration", a.duration, 0.05, 60.0)
@@ -591,6 +634,18 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
         _require(source, "approach.activation.loss_threshold", b.loss_threshold, 0.0,
                  b.threshold)
         _require(source, "approach.activation.loss_timeout", b.loss_timeout, 0.0, 10.0)
+        if isinstance(s.controller, (HybridForceImpedance, Conventional)):
+            if a.controller.normal_stiffness * a.depth <= b.threshold:
+                raise ScenarioError(
+                    f"{source}: 'approach.depth' ({a.depth} m) times "
+                    f"'approach.controller.normal_stiffness' ({a.controller.normal_stiffness} "
+                    f"N/m) must exceed 'approach.activation.threshold' ({b.threshold} N), or "
+                    "the force controller never takes over")
+            if a.hold < b.dwell + b.blend_time:
+                raise ScenarioError(
+                    f"{source}: 'approach.hold' ({a.hold} s) must be at least "
+                    f"'approach.activation.dwell' + 'blend_time' ({b.dwell + b.blend_time} s), "
+                    "so that the path starts under force control")
     p = s.path
     if isinstance(p, Hold):
         if len(p.uv) != 2:
@@ -602,7 +657,11 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
         for name, low, high in (("radius", 0.0, 0.5), ("half_angle_deg", 0.0, 180.0)):
             if hasattr(p, name):
                 _require(source, f"path.{name}", getattr(p, name), low, high, True)
+        if isinstance(p, Arc):
+            _require(source, "path.center_angle_deg", p.center_angle_deg, -360.0, 360.0)
         if isinstance(p, Lissajous):
+            if not any(p.amplitude_uv):
+                raise ScenarioError(f"{source}: 'path.amplitude_uv' must not be all zero")
             for i in range(2):
                 _require(source, f"path.amplitude_uv[{i}]", p.amplitude_uv[i], 0.0, 2.0)
                 _require(source, f"path.frequency_ratio[{i}]", p.frequency_ratio[i], 0.0, 10.0,

@@ -93,10 +93,10 @@ class SampledSensor(LeafSystem):
         self._std = np.broadcast_to(np.asarray(noise_std, dtype=float), (size,)).copy()
         self._seed, self._period = int(seed), period
         self._input = self.DeclareVectorInputPort("signal", size)
-        state = self.DeclareDiscreteState(np.asarray(initial, dtype=float))
+        self._state = self.DeclareDiscreteState(np.asarray(initial, dtype=float))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._sample)
-        self.DeclareStateOutputPort("measurement", state)
+        self.DeclareStateOutputPort("measurement", self._state)
 
     def _sample(self, context, discrete_state):
         noise = sample_noise(self._std, self._seed, context.get_time(), self._period)
-        discrete_state.set_value(0, self._input.Eval(context) + noise)
+        discrete_state.set_value(self._state, self._input.Eval(context) + noise)

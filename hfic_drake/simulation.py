@@ -47,7 +47,8 @@ class SimulationResult:
     surface_uv_desired: np.ndarray  # (N, 2)
     F_desired: np.ndarray  # (N,) [N]
     diagnostics: np.ndarray  # (N, 4) controllers.DIAGNOSTICS
-    activation: np.ndarray  # (N,) alpha of the activation blending (1: the force controller)
+    activation: np.ndarray  # (N,) alpha of the activation blending: 1 the force controller,
+    # 0 the approach's impedance controller (or a controller that is not a force controller)
     torque_limits: np.ndarray  # (7,) [Nm]
     velocity_limits: np.ndarray  # (7,) [rad/s]
     path_start_time: float  # [s] when the path (the fast phase) begins
@@ -157,7 +158,7 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
         surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
         diagnostics=log("diagnostics")[1],
         activation=(log("activation")[1][:, 0] if "activation" in station.loggers
-                    else np.full(N, 1.0)),
+                    else np.zeros(N)),
         torque_limits=station.limits["torque"], velocity_limits=station.limits["velocity"],
         path_start_time=station.trajectory.path_start_time,
         path_end_time=station.trajectory.end_time, duration=duration, wall_time_s=wall,

@@ -1,11 +1,12 @@
 """Constraint surfaces: the geometry behind the contact constraint Phi(q) = 0 (paper eq. (7)-(13)).
 
 A surface is described implicitly by its signed distance phi(p) (metres, positive outside the
-body, zero on the surface).  With p = p_TCP(q) the controller builds
+body, zero on the surface).  With p = p_TCP(q) the controller builds (task_space.py takes the
+constraint along the inward normal, so that F_Phi is the force pressed into the surface)
 
-    Phi(q)               = phi(p_TCP(q))                                   (7)
-    J_Phi                = grad(phi)^T J_p                                 (8)
-    Jdot_Phi qdot        = grad(phi)^T Jdot_p qdot + pdot^T Hess(phi) pdot (13)
+    Phi(q)               = -phi(p_TCP(q))                                     (7)
+    J_Phi                = -grad(phi)^T J_p                                   (8)
+    Jdot_Phi qdot        = -(grad(phi)^T Jdot_p qdot + pdot^T Hess(phi) pdot) (13)
 
 so every surface provides phi, its gradient (the outward unit normal, since |grad phi| = 1 for a
 signed distance) and its Hessian.  It also provides a smooth contact frame R_WS = [t1, t2, n]

@@ -95,11 +95,6 @@ def task_frame_map(S: np.ndarray) -> np.ndarray:
     return W
 
 
-def dynamically_consistent_nullspace(M_inv, J, Lambda):
-    """N = I - M^-1 J^T Lambda J with Lambda = (J M^-1 J^T)^-1 (footnote 5, [31])."""
-    return np.eye(M_inv.shape[0]) - M_inv @ J.T @ Lambda @ J
-
-
 def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, float]:
     """J^-1, or a damped least-squares inverse when cond(J) > max_condition, so that the
     torques stay finite near singularities; returns (inverse, condition number)."""
@@ -150,7 +145,8 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
     Lambda_y_dot = -Lambda_y @ (Jdot_y @ M_inv @ J_y.T + J_y @ M_inv_dot @ J_y.T
                                 + J_y @ M_inv @ Jdot_y.T) @ Lambda_y
 
-    # Null space (footnote 5): J_v = J_2 N with the dynamically consistent N.
+    # Null space (footnote 5): J_v = J_2 N with the dynamically consistent projector
+    # N = I - M^-1 J_y^T Lambda_y J_y ([31]).
     J_pinv = M_inv @ J_y.T @ Lambda_y  # dynamically consistent pseudo-inverse of J_y
     J_pinv_dot = (M_inv_dot @ J_y.T @ Lambda_y + M_inv @ Jdot_y.T @ Lambda_y
                   + M_inv @ J_y.T @ Lambda_y_dot)
@@ -162,6 +158,7 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
     J_bar = np.vstack([J_y, J_v])  # eq. (9)
     J_bar_dot = np.vstack([Jdot_y, Jdot_v])
     J_bar_inv, condition = damped_inverse(J_bar, max_condition)  # eq. (10)
+    # (Exact for the true inverse; while the damped inverse is active it is approximate.)
     J_bar_inv_dot = -J_bar_inv @ J_bar_dot @ J_bar_inv
 
     A = J_bar_inv[:, 1:]

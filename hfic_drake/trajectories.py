@@ -55,14 +55,16 @@ class CurvePath:
     `cycles` periods of 2 pi. The rate makes the fastest point of the curve move at
     `peak_speed` [m/s] on the surface (its metric is measured through surface.point)."""
 
-    _SAMPLES = 720
+    _SAMPLES_PER_CYCLE = 720
 
     def __init__(self, shape, surface, peak_speed: float, cycles: float, ramp_time: float,
                  name: str = "path"):
         self._shape = shape
         self._ramp = ramp_time
         self._angle = 2.0 * np.pi * cycles
-        th = np.linspace(0.0, 2.0 * np.pi, self._SAMPLES + 1)
+        # The whole traversed curve (a non-integer frequency ratio repeats after > 2 pi).
+        th = np.linspace(0.0, self._angle,
+                         int(np.ceil(self._SAMPLES_PER_CYCLE * max(cycles, 1.0))) + 1)
         points = np.array([surface.point(*shape(a)) for a in th])
         max_metric = (np.linalg.norm(np.diff(points, axis=0), axis=1) / np.diff(th)).max()
         self._rate = peak_speed / max_metric
@@ -164,7 +166,7 @@ class DesiredTrajectory:
     def motion(self, t: float) -> DesiredMotion:
         h = _FD_STEP
         (pm, Rm), (p0, R0), (pp, Rp) = self.pose(t - h), self.pose(t), self.pose(t + h)
-        (pmm, Rmm), (ppp, Rpp) = self.pose(t - 2 * h), self.pose(t + 2 * h)
+        (_, Rmm), (_, Rpp) = self.pose(t - 2 * h), self.pose(t + 2 * h)
         w_minus = orientation_error(R0, Rmm) / (2 * h)
         w = orientation_error(Rp, Rm) / (2 * h)
         w_plus = orientation_error(Rpp, R0) / (2 * h)

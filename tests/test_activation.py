@@ -15,12 +15,13 @@ PERIOD = 1e-3
 
 
 def run_logic(forces):
-    state = np.array([0.0, 0.0, 0.0, -1.0])
+    state = np.array([0.0, 0.0, 0.0, -1.0, 0.0])
     alphas = []
     for k, force in enumerate(forces):
         t = k * PERIOD
         state = activation_step(state, force, t, PERIOD, SETTINGS)
-        alphas.append(activation_value(*state[:3], t, SETTINGS.blend_time))
+        assert state[4] == activation_value(*state[:3], t, SETTINGS.blend_time)
+        alphas.append(state[4])
     return np.array(alphas)
 
 

@@ -132,5 +132,11 @@ def test_orientation_error_inverts_the_exponential():
 def test_force_pi_and_conventional_force():
     assert law.force_pi(12.0, 10.0, 0.5, 0.0, 0.0) == 0.0
     assert law.force_pi(12.0, 10.0, 0.5, 0.3, 4.0) == pytest.approx(-0.3 * 2.0 - 4.0 * 0.5)
-    assert law.conventional_force(10.0, 2.0, 1.0, 0.5, 0.3, 0.01, 4.0) == pytest.approx(
-        10.0 - 0.6 - 0.01 - 2.0)
+    assert law.conventional_force(10.0, 2.0, 1.0, 0.5, kp=0.3, kd=0.01, ki=4.0) == \
+        pytest.approx(10.0 - 0.6 - 0.01 - 2.0)
+    # The integral: reset out of contact, conditional on alpha, clamped.
+    assert law.advance_integral(0.3, -5.0, 1e-3, 1.0, 0.2, 1.0, 10.0, 2.0) == 0.0
+    assert law.advance_integral(0.0, -5.0, 1e-3, 0.5, 5.0, 1.0, 10.0, 2.0) == \
+        pytest.approx(-2.5e-3)
+    assert law.advance_integral(0.199, 5.0, 1e-3, 1.0, 5.0, 1.0, 10.0, 2.0) == \
+        pytest.approx(0.2)

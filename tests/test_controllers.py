@@ -82,7 +82,8 @@ def test_near_singular_configuration(dynamics):
                             a=np.zeros(3), alpha=np.zeros(3))
     for cls, extra in [(HybridForceImpedanceController, {}),
                        (ConventionalController, {"force_loop": ForceLoopGains(
-                           0.2, 5.0, 0.0, 20.0, 20.0)})]:
+                           kp=0.2, ki=5.0, kd=0.0, derivative_cutoff_hz=20.0,
+                           integral_limit=20.0, contact_threshold=1.0)})]:
         c = cls(dynamics, SURFACES["plane"], settings(), PERIOD, max_condition=1e4, **extra)
         context = c.CreateDefaultContext()
         fixed_inputs(c, context, q, np.zeros(7), desired, 10.0, np.zeros(6))

@@ -93,7 +93,7 @@ def test_speed_limit_bisects(tmp_path):
     """A short idealized run: at 4x the circle's speed the conventional controller loses
     contact, at 0.25x it does not; the search ends between, on the boundary found."""
     scenario = load_scenario(diagrams_dir() / "circle_flat.yaml",
-                             "path: !Circle {radius: 0.08, peak_speed: 0.3, revolutions: 0.5, "
+                             "path: !Circle {radius: 0.08, peak_speed: 0.3, revolutions: 1.0, "
                              "ramp_time: 0.3}\nduration: 1.5")
     limit = speed_limit(scenario, "conventional", 0.25, 4.0, iterations=2, progress=False,
                         log=lambda *_: None)
