@@ -18,7 +18,7 @@ run: $(STAMP)
 	$(BIN)/hfic compare diagrams/exp3_cylinder_fast.yaml --out out --json out/exp3_cylinder_fast.json --html out/exp3_cylinder_fast
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -n auto --durations=15
+	$(BIN)/python -m pytest -n auto --dist worksteal --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py

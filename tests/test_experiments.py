@@ -56,7 +56,7 @@ def test_experiment_2():
 def test_experiment_3():
     """On the cylinder, at a speed where the hybrid controller keeps contact throughout, the
     conventional controller loses it at least once."""
-    m = run("exp3_cylinder_fast")
+    m = run("exp3_cylinder_fast", variants=["hybrid", "conventional"])
     assert m["hybrid"]["contact_loss_count"] == 0
     assert m["conventional"]["contact_loss_count"] >= 1
 
