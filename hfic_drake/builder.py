@@ -336,9 +336,11 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     builder.Connect(command, saturation.get_input_port())
     applied = saturation.get_output_port()
     flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
-    # The true gravity torque at q0 (the controller's model may be wrong).
-    true_model = ArmDynamics(model_plant)
-    g0 = true_model.evaluate(*true_model.create_contexts(), q0, np.zeros(NUM_JOINTS)).g
+    # The true gravity torque at q0: the model plant's default context has the true tool
+    # (only the controllers' contexts carry controller_model.tool_mass_scale).
+    model_context = model_plant.CreateDefaultContext()
+    model_plant.SetPositions(model_context, q0)
+    g0 = -model_plant.CalcGravityGeneralizedForces(model_context)
     if flexible:
         loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
             scenario.torque_loop.drive, 1.0 / scenario.torque_loop_rate, q0, g0))

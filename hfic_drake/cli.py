@@ -94,8 +94,7 @@ def _variants(args, scenario):
 
 def _compare(args) -> int:
     from .compare import compare
-    from .figures import comparison_figure
-    from .scenario import Cylinder
+    from .figures import scenario_figure
 
     scenario = _load(args)
     names = _variants(args, scenario)
@@ -105,11 +104,8 @@ def _compare(args) -> int:
     print(f"{stem}: path phase {runs[names[0]][0].path_start_time:.3f} ... "
           f"{runs[names[0]][0].path_end_time:.3f} s")
     print(format_comparison(table))
-    cylinder = isinstance(scenario.surface, Cylinder)
-    figure = comparison_figure({n: r for n, (r, _) in runs.items()}, stem,
-                               Path(args.out) / f"{stem}_compare.png",
-                               ("x [m]", "beta [rad]") if cylinder else ("x [m]", "y [m]"),
-                               metric_coordinates=not cylinder)
+    figure = scenario_figure({n: r for n, (r, _) in runs.items()}, scenario, stem,
+                             Path(args.out) / f"{stem}_compare.png")
     print(f"wrote the figure to {figure}")
     if args.json:
         Path(args.json).write_text(json.dumps(table, indent=2) + "\n")
@@ -126,10 +122,8 @@ def _speed_limit(args) -> int:
     out = {}
     for name in _variants(args, scenario):
         print(f"searching the speed limit of '{name}' ...", flush=True)
-        limit = speed_limit(scenario, name, args.low, args.high, args.iterations)
-        out[name] = {"speed_scale": limit.speed_scale,
-                     "stopped_at_actuator_limit": limit.stopped_at_actuator_limit,
-                     "limited_by": limit.limited_by, **limit.metrics}
+        out[name] = speed_limit(scenario, name, args.low, args.high,
+                                args.iterations).as_dict()
     print(f"{'variant':>14}  {'speed_scale':>11}  {'limited by':>14}  {'TCP [m/s]':>9}  "
           f"{'omega [rad/s]':>13}  {'||qdot|| [rad/s]':>16}")
     for name, v in out.items():

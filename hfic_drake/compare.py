@@ -56,6 +56,12 @@ class SpeedLimit:
     limited_by: str  # "contact loss", "actuator limit" or "search range"
     metrics: dict  # comparison_metrics of the run at speed_scale (or at `low` if none works)
 
+    def as_dict(self) -> dict:
+        """The JSON object of `hfic speed-limit --json`: the metrics plus the search result."""
+        return {"speed_scale": self.speed_scale,
+                "stopped_at_actuator_limit": self.stopped_at_actuator_limit,
+                "limited_by": self.limited_by, **self.metrics}
+
 
 def _fails(metrics: dict) -> str | None:
     """Why a run ends the search: contact loss (what is searched for) before saturation."""

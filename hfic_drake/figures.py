@@ -17,7 +17,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .metrics import contact_loss_phases, phase_mask  # noqa: E402
+from .scenario import Cylinder  # noqa: E402
 from .simulation import SimulationResult  # noqa: E402
+
+
+def scenario_figure(runs: dict[str, SimulationResult], scenario, title: str, path) -> Path:
+    """`comparison_figure` with the surface coordinates of `scenario`'s surface: (x, y) in
+    metres on the table, (x [m], beta [rad]) on the cylinder."""
+    cylinder = isinstance(scenario.surface, Cylinder)
+    return comparison_figure(runs, title, path,
+                             ("x [m]", "beta [rad]") if cylinder else ("x [m]", "y [m]"),
+                             metric_coordinates=not cylinder)
 
 
 def comparison_figure(runs: dict[str, SimulationResult], title: str, path,

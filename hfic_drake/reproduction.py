@@ -17,9 +17,9 @@ from pathlib import Path
 
 from .cli import format_comparison
 from .compare import compare, speed_limit
-from .figures import comparison_figure
+from .figures import scenario_figure
 from .resources import diagrams_dir
-from .scenario import Cylinder, load_scenario
+from .scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "reproduction"
@@ -45,19 +45,13 @@ def run_all(results: Path = RESULTS, log=print) -> None:
         runs = compare(scenario, log=log)
         table = {variant: metrics for variant, (_, metrics) in runs.items()}
         (results / f"{name}.json").write_text(json.dumps(table, indent=2) + "\n")
-        cylinder = isinstance(scenario.surface, Cylinder)
-        comparison_figure({v: r for v, (r, _) in runs.items()}, name,
-                          results / f"{name}.png",
-                          ("x [m]", "beta [rad]") if cylinder else ("x [m]", "y [m]"),
-                          metric_coordinates=not cylinder)
+        scenario_figure({v: r for v, (r, _) in runs.items()}, scenario, name,
+                        results / f"{name}.png")
         log(format_comparison(table))
     scenario = load_scenario(diagrams_dir() / f"{SPEED_LIMIT}.yaml")
     limits = {}
     for variant in SPEED_LIMIT_VARIANTS:
-        limit = speed_limit(scenario, variant, *SPEED_RANGE, log=log)
-        limits[variant] = {"speed_scale": limit.speed_scale,
-                           "stopped_at_actuator_limit": limit.stopped_at_actuator_limit,
-                           "limited_by": limit.limited_by, **limit.metrics}
+        limits[variant] = speed_limit(scenario, variant, *SPEED_RANGE, log=log).as_dict()
     (results / f"{SPEED_LIMIT}_speed_limit.json").write_text(json.dumps(limits, indent=2) + "\n")
 
 
