@@ -17,7 +17,8 @@ import copy
 import dataclasses as dc
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer
+from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer,
+                              Sphere)
 from pydrake.multibody.meshcat import ContactVisualizer
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -48,6 +49,14 @@ SURFACE_GEOMETRY = "surface"  # name of the contact geometry in the surface mode
 _REACHABILITY_SAMPLES = 24
 
 
+@dc.dataclass(frozen=True)
+class PadGeometry:
+    """The tool's spherical contact pad: its centre in the TCP frame and its radius."""
+
+    center_T: np.ndarray  # (3,) [m]
+    radius: float  # [m]
+
+
 @dc.dataclass
 class Station:
     """A built diagram and the handles a simulation and its analysis need."""
@@ -63,6 +72,20 @@ class Station:
     q0: np.ndarray
     loggers: dict  # name -> VectorLogSink
     limits: dict
+    pad: PadGeometry  # the tool's contact sphere, for the pad-to-surface gap
+
+
+def _pad_geometry(plant, scene_graph, tool, X_BT) -> PadGeometry:
+    """The one sphere among the tool body's collision geometries (the pad)."""
+    inspector = scene_graph.model_inspector()
+    spheres = [g for g in plant.GetCollisionGeometriesForBody(tool)
+               if isinstance(inspector.GetShape(g), Sphere)]
+    if len(spheres) != 1:
+        raise sc.ScenarioError(f"robot.tool_model: needs exactly one sphere collision "
+                               f"geometry (the pad), got {len(spheres)}")
+    X_BG = inspector.GetPoseInFrame(spheres[0])
+    return PadGeometry(center_T=X_BT.inverse().multiply(X_BG.translation()),
+                       radius=inspector.GetShape(spheres[0]).radius())
 
 
 def _add_surface(plant, scene_graph, spec) -> tuple[object, object]:
@@ -258,9 +281,9 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     motion = builder.AddNamedSystem("desired_motion_source", DesiredMotionSource(trajectory))
     force = builder.AddNamedSystem("desired_force_source", DesiredForceSource(force_profile))
     tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
+    X_BT = plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()
     sensor = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
-        tool.index(), plant.GetCollisionGeometriesForBody(tool),
-        plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()))
+        tool.index(), plant.GetCollisionGeometriesForBody(tool), X_BT))
     builder.Connect(plant.get_contact_results_output_port(),
                     sensor.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
@@ -380,4 +403,5 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     diagram.set_name("hfic_" + type(c).__name__)
     return Station(scenario=scenario, diagram=diagram, plant=plant, controller=controller,
                    dynamics=dynamics, surface=surface, trajectory=trajectory,
-                   force_profile=force_profile, q0=q0, loggers=loggers, limits=limits)
+                   force_profile=force_profile, q0=q0, loggers=loggers, limits=limits,
+                   pad=_pad_geometry(plant, scene_graph, tool, X_BT))

@@ -15,7 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
-from .metrics import summary
+from .metrics import ENVELOPE_MARK, summary
 from .resources import diagrams_dir
 from .controllers import SingularityError
 from .scenario import ScenarioError, load_scenario
@@ -46,9 +46,14 @@ COMPARISON_ROWS = [
     ("force_rms_error_N", "force RMS error [N]", "{:.4f}"),
     ("force_max_error_N", "force max error [N]", "{:.4f}"),
     ("force_mean_error_N", "force mean error [N]", "{:+.4f}"),
+    ("min_force_N", "min force [N]", "{:.3f}"),
     ("contact_loss_count", "contact-loss phases", "{:d}"),
     ("contact_loss_time_s", "contact-loss time [s]", "{:.3f}"),
-    ("max_lift_off_m", "max lift-off [m]", "{:.4f}"),
+    ("lift_off_count", "lift-offs (gap > 1 mm)", "{:d}"),
+    ("max_lift_off_m", "max pad gap [m]", "{:.4f}"),
+    ("reimpact_count", "re-impacts", "{:d}"),
+    ("max_reimpact_force_N", "max re-impact force [N]", "{:.3f}"),
+    ("activation_fallback_count", "activation fallbacks", "{:d}"),
     ("max_penetration_m", "max pad compression [m]", "{:.4f}"),
     ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}"),
     ("tracking_max_error_m", "tracking max error [m]", "{:.4f}"),
@@ -61,14 +66,18 @@ COMPARISON_ROWS = [
 
 
 def format_comparison(table: dict[str, dict]) -> str:
-    """Rows: metrics; columns: variants."""
-    names = list(table)
+    """Rows: metrics; columns: variants. A run that left the robot's envelope (joint speed
+    or torque at its limit) is marked in its column header and named below the table."""
+    flagged = {n: m["envelope_violation"] for n, m in table.items() if m["envelope_violation"]}
+    names = [f"{n} {ENVELOPE_MARK}" if n in flagged else n for n in table]
     width = max(len(label) for _, label, _ in COMPARISON_ROWS)
     col = max(12, *(len(n) for n in names))
     lines = [f"  {'':<{width}}  " + "  ".join(f"{n:>{col}}" for n in names)]
     for key, label, fmt in COMPARISON_ROWS:
         lines.append(f"  {label:<{width}}  " + "  ".join(
-            f"{fmt.format(table[n][key]):>{col}}" for n in names))
+            f"{fmt.format(m[key]):>{col}}" for m in table.values()))
+    lines += [f"  {ENVELOPE_MARK} {n}: left the robot's envelope ({why}); not a valid run"
+              for n, why in flagged.items()]
     return "\n".join(lines)
 
 

@@ -1,10 +1,10 @@
 """Paper-style comparison figures (in the spirit of the seed's Fig. 3-10), with matplotlib.
 
 One figure per scenario, every variant overlaid:
-(a) normal force and F_des, contact-loss phases shaded; (b) surface coordinates u, v of the
-TCP, desired dashed; (c) TCP translational and rotational speed norms; (d) joint-velocity
-norm; (e) tool-surface distance along the normal (phi < 0: the pad is compressed);
-(f) the path in surface coordinates (top view on the table, (x, beta) on the cylinder).
+(a) normal force and F_des, contact-loss phases shaded; (b) the pad-to-surface gap (< 0: the
+pad is compressed); (c), (d) the TCP's two surface coordinates, desired dashed; (e), (f) TCP
+translational and rotational speed norms; (g) joint-velocity norm; (h) the path in surface
+coordinates (top view on the table, (x, beta) on the cylinder).
 Only the path phase and one second before it are drawn (the approach is left out).
 """
 
@@ -16,9 +16,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import contact_loss_phases, phase_mask  # noqa: E402
+from .metrics import (ENVELOPE_MARK, VISIBLE_LIFT_OFF_M, comparison_metrics,  # noqa: E402
+                      contact_loss_phases, phase_mask)
 from .scenario import Cylinder  # noqa: E402
 from .simulation import SimulationResult  # noqa: E402
+
+_LINE_STYLES = ["-", "--", "-.", ":"]
 
 
 def scenario_figure(runs: dict[str, SimulationResult], scenario, title: str, path) -> Path:
@@ -33,51 +36,58 @@ def scenario_figure(runs: dict[str, SimulationResult], scenario, title: str, pat
 def comparison_figure(runs: dict[str, SimulationResult], title: str, path,
                       surface_labels=("u [m]", "v [m]"), metric_coordinates: bool = True) -> Path:
     """Writes the figure of `runs` (variant name -> result) to `path` (PNG);
-    `metric_coordinates`: both surface coordinates in metres (equal axes in the path view)."""
-    fig, axes = plt.subplots(3, 2, figsize=(13, 11), constrained_layout=True)
-    (a_force, a_coords), (a_speed, a_joint), (a_phi, a_path) = axes
+    `metric_coordinates`: both surface coordinates in metres (equal axes in the path view).
+    Each variant has its own colour, line style and width, so overlapping curves stay
+    visible; a variant whose run left the robot's envelope is marked in the legend."""
+    fig, axes = plt.subplots(4, 2, figsize=(13, 14), constrained_layout=True)
+    (a_force, a_gap), (a_u, a_v), (a_speed, a_omega), (a_joint, a_path) = axes
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     first = next(iter(runs.values()))
     start = max(0.0, first.path_start_time - 1.0)
     for i, (name, r) in enumerate(runs.items()):
-        c = colors[i % len(colors)]
+        violation = comparison_metrics(r)["envelope_violation"]
+        label = f"{name} {ENVELOPE_MARK} {violation}" if violation else name
+        style = dict(color=colors[i % len(colors)], ls=_LINE_STYLES[i % len(_LINE_STYLES)],
+                     lw=max(0.8, 2.2 - 0.45 * i))
         m = r.t >= start
         t = r.t[m]
-        a_force.plot(t, r.normal_force[m], color=c, label=name)
-        for t0, t1 in contact_loss_phases(r):
-            a_force.axvspan(t0, t1, color=c, alpha=0.15, lw=0)
-        a_coords.plot(t, r.surface_uv[m, 0], color=c, label=f"{name} {surface_labels[0]}")
-        a_coords.plot(t, r.surface_uv[m, 1], color=c, ls="-.", label=f"{name} "
-                      f"{surface_labels[1]}")
-        a_speed.plot(t, np.linalg.norm(r.V_tcp[m, 3:], axis=1), color=c,
-                     label=f"{name} |v| [m/s]")
-        a_speed.plot(t, np.linalg.norm(r.V_tcp[m, :3], axis=1), color=c, ls=":",
-                     label=f"{name} |omega| [rad/s]")
-        a_joint.plot(t, np.linalg.norm(r.v[m], axis=1), color=c, label=name)
-        a_phi.plot(t, 1e3 * r.phi[m], color=c, label=name)
+        a_force.plot(t, r.normal_force[m], label=label, **style)
+        for k, (t0, t1) in enumerate(contact_loss_phases(r)):
+            a_force.axvspan(t0, t1, color=style["color"], alpha=0.15, lw=0,
+                            label=f"contact lost: {name}" if k == 0 else None)
+        a_gap.plot(t, 1e3 * r.pad_gap[m], label=label, **style)
+        a_u.plot(t, r.surface_uv[m, 0], label=label, **style)
+        a_v.plot(t, r.surface_uv[m, 1], label=label, **style)
+        a_speed.plot(t, np.linalg.norm(r.V_tcp[m, 3:], axis=1), label=label, **style)
+        a_omega.plot(t, np.linalg.norm(r.V_tcp[m, :3], axis=1), label=label, **style)
+        a_joint.plot(t, np.linalg.norm(r.v[m], axis=1), label=label, **style)
         p = phase_mask(r)
-        a_path.plot(r.surface_uv[p, 0], r.surface_uv[p, 1], color=c, label=name)
+        a_path.plot(r.surface_uv[p, 0], r.surface_uv[p, 1], label=label, **style)
     m = first.t >= start
-    a_force.plot(first.t[m], first.F_desired[m], "k--", label="F_des")
-    a_coords.plot(first.t[m], first.surface_uv_desired[m, 0], "k--", lw=1, label="desired")
-    a_coords.plot(first.t[m], first.surface_uv_desired[m, 1], "k-.", lw=1)
+    desired = dict(color="k", ls=(0, (2, 2)), lw=1.0, label="desired")
+    a_force.plot(first.t[m], first.F_desired[m], **{**desired, "label": "F_des"})
+    a_u.plot(first.t[m], first.surface_uv_desired[m, 0], **desired)
+    a_v.plot(first.t[m], first.surface_uv_desired[m, 1], **desired)
     p = phase_mask(first)
-    a_path.plot(first.surface_uv_desired[p, 0], first.surface_uv_desired[p, 1], "k--",
-                lw=1, label="desired")
-    for ax in (a_force, a_coords, a_speed, a_joint, a_phi):
-        ax.axvline(first.path_start_time, color="0.6", lw=0.8)
+    a_path.plot(first.surface_uv_desired[p, 0], first.surface_uv_desired[p, 1], **desired)
+    a_gap.axhline(1e3 * VISIBLE_LIFT_OFF_M, color="0.4", lw=0.8, ls=":",
+                  label="visible lift-off")
+    for ax in (a_force, a_gap, a_u, a_v, a_speed, a_omega, a_joint):
+        ax.axvline(first.path_start_time, color="0.6", lw=0.8, label="path start")
         ax.set_xlabel("t [s]")
-    a_force.set_ylabel("normal force [N]")
-    a_force.set_title("(a) contact force (shaded: contact lost)")
-    a_coords.set_title("(b) TCP surface coordinates")
-    a_speed.set_title("(c) TCP speed norms")
-    a_joint.set_ylabel("||qdot|| [rad/s]")
-    a_joint.set_title("(d) joint-velocity norm")
-    a_phi.set_ylabel("phi [mm]")
-    a_phi.set_title("(e) tool-surface distance along the normal")
+    for ax, ylabel, heading in [
+            (a_force, "normal force [N]", "(a) contact force"),
+            (a_gap, "pad gap [mm]", "(b) pad-to-surface gap (< 0: pad compressed)"),
+            (a_u, surface_labels[0], "(c) TCP surface coordinate 1"),
+            (a_v, surface_labels[1], "(d) TCP surface coordinate 2"),
+            (a_speed, "|v| [m/s]", "(e) TCP translational speed"),
+            (a_omega, "|omega| [rad/s]", "(f) TCP rotational speed"),
+            (a_joint, "||qdot|| [rad/s]", "(g) joint-velocity norm")]:
+        ax.set_ylabel(ylabel)
+        ax.set_title(heading)
     a_path.set_xlabel(surface_labels[0])
     a_path.set_ylabel(surface_labels[1])
-    a_path.set_title("(f) path on the surface")
+    a_path.set_title("(h) path on the surface")
     if metric_coordinates:
         a_path.set_aspect("equal", adjustable="datalim")
     for ax in axes.flat:

@@ -40,6 +40,8 @@ class SimulationResult:
     measured_wrench: np.ndarray  # (N, 6) the same as the controllers see it (force source)
     normal_force: np.ndarray  # (N,) force pressed into the surface, along -n [N]
     phi: np.ndarray  # (N,) signed distance TCP -> surface (negative: pad compressed) [m]
+    pad_gap: np.ndarray  # (N,) signed distance of the pad sphere to the surface: > 0 lifted
+    # off, < 0 compressed [m] (unlike phi, it is right when the tool is tilted)
     surface_uv: np.ndarray  # (N, 2) surface coordinates of the TCP
     p_desired: np.ndarray  # (N, 3)
     R_desired: np.ndarray  # (N, 3, 3)
@@ -142,6 +144,9 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
     surface = station.surface
     wrench = log("contact_wrench")[1]
     normals = np.array([surface.gradient(pi) for pi in p])
+    pad = station.pad
+    pad_gap = np.array([surface.phi(pi + Ri @ pad.center_T) for pi, Ri in zip(p, R)]) \
+        - pad.radius
     coords = np.array([surface.coordinates(pi) for pi in p])
     desired = log("desired_motion")[1]
     p_des = desired[:, 0:3]
@@ -152,7 +157,7 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
         t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
         tau_applied=log("applied_torque")[1], p_tcp=p, R_tcp=R, V_tcp=V,
         contact_wrench=wrench, measured_wrench=log("measured_wrench")[1], normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
-        phi=coords[:, 2], surface_uv=coords[:, :2], p_desired=p_des,
+        phi=coords[:, 2], pad_gap=pad_gap, surface_uv=coords[:, :2], p_desired=p_des,
         R_desired=desired[:, 3:12].reshape(-1, 3, 3),
         V_desired=np.concatenate([desired[:, 15:18], desired[:, 12:15]], axis=1),
         surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
