@@ -24,3 +24,13 @@ variants:
   hybrid: "controller: !HybridForceImpedance {}"
   conventional: "controller: !Conventional {}"
   hybrid_no_velocity_term: "controller: !HybridForceImpedance {velocity_coupling: false}"
+  # Decoupling: the hybrid force error should not change with the free directions' impedance
+  # (K_x doubled) or with the speed of the motion (half the speed: one revolution instead
+  # of two, so that the path takes as long as the others').
+  hybrid_double_stiffness: |
+    controller: !HybridForceImpedance {}
+    impedance: {translational_stiffness: 10000.0, rotational_stiffness: 1000.0}
+  hybrid_half_speed: |
+    controller: !HybridForceImpedance {}
+    speed_scale: 0.5
+    path: !Circle {radius: 0.08, peak_speed: 0.55, revolutions: 1.0, ramp_time: 0.4}

@@ -34,9 +34,13 @@ def force_errors(result: SimulationResult, mask: np.ndarray | None = None) -> di
     """Normal-force tracking error F - F_des over `mask` (default: the path phase) [N]."""
     mask = phase_mask(result) if mask is None else mask
     error = result.normal_force[mask] - result.F_desired[mask]
+    desired = result.F_desired[mask]
     return {"force_rms_error_N": float(np.sqrt(np.mean(error ** 2))),
             "force_max_error_N": float(np.abs(error).max()),
-            "force_mean_error_N": float(error.mean())}
+            "force_mean_error_N": float(error.mean()),
+            "desired_force_min_N": float(desired.min()),
+            "desired_force_max_N": float(desired.max()),
+            "desired_force_mean_N": float(desired.mean())}
 
 
 def hysteresis_spans(t: np.ndarray, low: np.ndarray, high: np.ndarray,

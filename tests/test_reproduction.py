@@ -1,14 +1,49 @@
-"""REPRODUCTION.md is exactly what the stored results give (it cannot drift from them)."""
+"""REPRODUCTION.md is exactly what the stored results give (it cannot drift from them), every
+verdict in it is what its written criterion gives on the stored tables (a "no" is allowed),
+and the stored results are what the code simulates today."""
 
+import json
+import re
+
+import numpy as np
 from hfic_drake import reproduction
+from hfic_drake.compare import compare
+from hfic_drake.resources import diagrams_dir
+from hfic_drake.scenario import load_scenario
 
 
 def test_document_matches_the_stored_results():
     assert reproduction.main(["--check"]) == 0
 
 
-def test_every_claim_holds_in_the_stored_results():
-    text = reproduction.render()
-    rows = [line for line in text.splitlines() if line.startswith("| ") and "holds" not in line]
-    assert len(rows) == 6
-    assert all("| yes |" in row for row in rows), [r for r in rows if "| yes |" not in r]
+def _attributes(value):
+    """JSON objects as attribute access, independently of the module under test."""
+    if isinstance(value, dict):
+        return type("Table", (), {k: _attributes(v) for k, v in value.items()})
+    return value
+
+
+def test_every_verdict_is_what_its_written_criterion_gives():
+    tables = {alias: _attributes(json.loads(
+        (reproduction.RESULTS / f"{name}.json").read_text()))
+        for alias, name in reproduction.TABLES.items()}
+    rows = [line for line in reproduction.DOCUMENT.read_text().splitlines()
+            if line.startswith("| ") and "criterion (all must hold)" not in line]
+    assert len(rows) == 7
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split(" | ")]
+        criteria = re.findall(r"`([^`]+)`", cells[1])
+        assert criteria, row
+        verdict = all(eval(c, {"__builtins__": {}, "abs": abs}, tables) for c in criteria)
+        assert cells[3] == ("yes" if verdict else "**no**"), row
+
+
+def test_a_short_resimulation_matches_the_stored_result_bit_for_bit(tmp_path):
+    """0.5 s of Sim. 1's hybrid run, through the same entry point as `--run`, gives the
+    logs that the stored run gave over the same window (deterministic simulation)."""
+    name, variant, duration = reproduction.REFERENCE_RUN
+    scenario = load_scenario(diagrams_dir() / f"{name}.yaml", f"duration: {duration}")
+    (result, _), = compare(scenario, [variant], progress=False, log=lambda *_: None).values()
+    stored = np.load(reproduction.RESULTS / f"{name}_{variant}_{duration}s.npz")
+    for name in reproduction.REFERENCE_LOGS:
+        assert np.array_equal(getattr(result, name), stored[name]), name
