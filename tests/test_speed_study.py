@@ -1,0 +1,70 @@
+"""Onsets and the speed ratio read off speed curves whose answer is known."""
+
+import pytest
+
+from hfic_drake.speed_study import SpeedCurve, format_speed_curves, speed_ratio
+
+
+def run(qdot, losses=0, violation=""):
+    """The metrics of one run whose speeds scale with its peak joint-velocity norm."""
+    return {"peak_joint_speed_norm_rad_s": qdot, "peak_tcp_speed_m_s": 0.1 * qdot,
+            "peak_tcp_angular_speed_rad_s": 0.6 * qdot, "contact_loss_count": losses,
+            "within_envelope": not violation, "envelope_violation": violation,
+            "force_rms_error_N": 0.1 * qdot, "min_force_N": 10.0 - qdot, "lift_off_count": 0}
+
+
+SCALES = [0.5, 1.0, 1.5, 2.0]
+
+
+def test_the_loss_onset_is_the_first_losing_run_inside_the_envelope():
+    curve = SpeedCurve("conventional", SCALES, [run(0.4), run(0.8, 2), run(1.2, 3),
+                                                 run(1.6, 0, "joint velocity")])
+    assert curve.loss_onset().speed_scale == 1.0
+    assert curve.loss_onset().joint_speed_norm_rad_s == 0.8
+    assert curve.loss_onset().tcp_angular_speed_rad_s == pytest.approx(0.48)
+    assert curve.actuator_onset().speed_scale == 2.0
+    assert curve.actuator_onset().what == "joint velocity"
+    assert curve.kept_up_to().speed_scale == 0.5
+
+
+def test_a_loss_beyond_the_envelope_does_not_count():
+    curve = SpeedCurve("conventional", SCALES, [run(0.4), run(0.8), run(1.2, 1, "torque"),
+                                                 run(1.6, 4, "torque")])
+    assert curve.loss_onset() is None
+    assert curve.actuator_onset().speed_scale == 1.5
+    assert curve.kept_up_to().joint_speed_norm_rad_s == 0.8
+
+
+def test_the_ratio_is_a_lower_bound_when_the_faster_controller_never_loses_contact():
+    conventional = SpeedCurve("conventional", SCALES, [run(0.4), run(0.8, 1), run(1.2, 1),
+                                                        run(1.6, 2)])
+    hybrid = SpeedCurve("hybrid", SCALES, [run(0.7), run(1.5), run(2.9),
+                                            run(3.5, 0, "joint velocity")])
+    ratio = speed_ratio(hybrid, conventional)
+    assert ratio.value == pytest.approx(2.9 / 0.8)
+    assert ratio.lower_bound
+    assert ratio.text.startswith(">= 3.62")
+
+
+def test_the_ratio_is_exact_when_both_lose_contact_and_absent_when_the_slower_never_does():
+    conventional = SpeedCurve("conventional", SCALES, [run(0.4), run(0.8, 1), run(1.2, 1),
+                                                        run(1.6, 2)])
+    hybrid = SpeedCurve("hybrid", SCALES, [run(0.7), run(1.5), run(2.9, 1), run(3.5, 1)])
+    ratio = speed_ratio(hybrid, conventional)
+    assert (ratio.value, ratio.lower_bound) == (pytest.approx(1.5 / 0.8), False)
+    never = speed_ratio(hybrid, SpeedCurve("conventional", SCALES, [run(q) for q in
+                                                                      (1, 2, 3, 4)]))
+    assert never.value is None and "never lost contact" in never.text
+
+
+def test_bad_curves_are_rejected_and_the_table_names_both_onsets():
+    with pytest.raises(ValueError, match="ascend"):
+        SpeedCurve("x", [1.0, 0.5], [run(1), run(2)])
+    with pytest.raises(ValueError, match="one metrics dict per scale"):
+        SpeedCurve("x", [1.0], [])
+    text = format_speed_curves({"conventional": SpeedCurve(
+        "conventional", SCALES, [run(0.4), run(0.8, 2), run(1.2, 3),
+                                 run(1.6, 0, "joint velocity")])})
+    assert "contact-loss onset    scale 1.000: ||qdot|| 0.80 rad/s" in text
+    assert "actuator-limit onset  scale 2.000: ||qdot|| 1.60 rad/s" in text
+    assert "(joint velocity)" in text
