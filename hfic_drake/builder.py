@@ -18,7 +18,7 @@ import dataclasses as dc
 
 import numpy as np
 from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer,
-                              Sphere)
+                              ProximityProperties, RoleAssign, Sphere)
 from pydrake.multibody.meshcat import ContactVisualizer
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -75,17 +75,36 @@ class Station:
     pad: PadGeometry  # the tool's contact sphere, for the pad-to-surface gap
 
 
-def _pad_geometry(plant, scene_graph, tool, X_BT) -> PadGeometry:
-    """The one sphere among the tool body's collision geometries (the pad)."""
+def _pad_geometry_id(plant, scene_graph, tool):
+    """The one sphere among the tool body's collision geometries: the pad."""
     inspector = scene_graph.model_inspector()
     spheres = [g for g in plant.GetCollisionGeometriesForBody(tool)
                if isinstance(inspector.GetShape(g), Sphere)]
     if len(spheres) != 1:
         raise sc.ScenarioError(f"robot.tool_model: needs exactly one sphere collision "
                                f"geometry (the pad), got {len(spheres)}")
-    X_BG = inspector.GetPoseInFrame(spheres[0])
-    return PadGeometry(center_T=X_BT.inverse().multiply(X_BG.translation()),
-                       radius=inspector.GetShape(spheres[0]).radius())
+    return spheres[0]
+
+
+def _pad_geometry(plant, scene_graph, tool, X_BT) -> PadGeometry:
+    inspector = scene_graph.model_inspector()
+    pad = _pad_geometry_id(plant, scene_graph, tool)
+    return PadGeometry(center_T=X_BT.inverse().multiply(
+        inspector.GetPoseInFrame(pad).translation()), radius=inspector.GetShape(pad).radius())
+
+
+def _apply_pad_properties(plant, scene_graph, tool, robot: sc.Robot) -> None:
+    """The pad's contact properties that the scenario sets replace the tool model's."""
+    overrides = [(("hydroelastic", "hydroelastic_modulus"), robot.pad_hydroelastic_modulus),
+                 (("material", "hunt_crossley_dissipation"), robot.pad_dissipation)]
+    if all(value is None for _, value in overrides):
+        return
+    pad = _pad_geometry_id(plant, scene_graph, tool)
+    properties = ProximityProperties(scene_graph.model_inspector().GetProximityProperties(pad))
+    for (group, name), value in overrides:
+        if value is not None:
+            properties.UpdateProperty(group, name, value)
+    scene_graph.AssignRole(plant.get_source_id(), pad, properties, RoleAssign.kReplace)
 
 
 def _add_surface(plant, scene_graph, spec) -> tuple[object, object]:
@@ -212,6 +231,8 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
                       0.0 if flexible else robot.motor_inertia_scale, scene_graph)
     surface_instance, surface_geometry = _add_surface(plant, scene_graph, scenario.surface)
     _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
+    _apply_pad_properties(plant, scene_graph, plant.GetBodyByName(TOOL_BODY, handles.tool),
+                          robot)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
     X_WG = (scenario.surface.X_WS.GetDeterministicValue()

@@ -54,6 +54,9 @@ class Robot:
     # B_theta / B: the joint torque controller shapes the motor inertia B = N^2 J_m of the
     # model file down to B_theta, which the rigid-joint plant carries as reflected inertia.
     motor_inertia_scale: float = 0.25
+    # The pad's contact properties; unset (null) keeps the tool model's values.
+    pad_hydroelastic_modulus: float | None = None  # [Pa]
+    pad_dissipation: float | None = None  # [s/m] Hunt-Crossley dissipation
 
 
 @dc.dataclass
@@ -587,6 +590,11 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
             if not math.isfinite(value):
                 raise ScenarioError(f"{source}: 'path.{name}[{i}]' must be finite")
     _require(source, "robot.motor_inertia_scale", s.robot.motor_inertia_scale, 0.0, 1.0)
+    if s.robot.pad_hydroelastic_modulus is not None:
+        _require(source, "robot.pad_hydroelastic_modulus", s.robot.pad_hydroelastic_modulus,
+                 1e5, 1e9)
+    if s.robot.pad_dissipation is not None:
+        _require(source, "robot.pad_dissipation", s.robot.pad_dissipation, 0.0, 1e3)
     _require(source, "duration", s.duration, 0.0, 600.0, True)
     _require(source, "controller_rate", s.controller_rate, 100.0, 10000.0)
     _require(source, "torque_loop_rate", s.torque_loop_rate, 100.0, 20000.0)

@@ -91,3 +91,22 @@ def test_cli_reports_bad_scenario(tmp_path, capsys):
     bad.write_text("impedance: {damping_ratio: 9}\n")
     assert main(["run", str(bad)]) == 2
     assert "impedance.damping_ratio" in capsys.readouterr().err
+
+
+def test_the_scenario_sets_the_pad_contact_properties():
+    """A pad ten times stiffer than the model's compresses as Drake's sphere field predicts
+    (F ~ pi E d^2, so about sqrt(10) times less) under the same 10 N, measured from the
+    pad's gap less the tet mesh's inset."""
+    inset = np.mean(pad_insets())
+    for E in (None, 3.0e7):
+        text = "" if E is None else f"robot: {{pad_hydroelastic_modulus: {E}}}"
+        result = simulate(load_scenario(diagrams_dir() / "press_cylinder.yaml", text),
+                          progress=False)
+        rest = result.t > result.t[-1] - 0.2
+        force = result.normal_force[rest].mean()
+        compression = -result.pad_gap[rest].mean() - inset
+        predicted = pad_depth_for_force(force, E=E or 3.0e6)
+        print(f"pad E = {E or 3.0e6:.0e} Pa at {force:.3f} N: compression "
+              f"{1e3 * compression:.3f} mm, predicted {1e3 * predicted:.3f} mm")
+        assert force == pytest.approx(10.0, rel=0.02)
+        assert compression == pytest.approx(predicted, rel=0.2)
