@@ -334,3 +334,39 @@ def test_pad_force_follows_the_sphere_law():
     insets = pad_insets()
     assert 0.0 < min(insets) and max(insets) < 0.25e-3
     assert max(insets) - min(insets) < 0.03e-3, insets
+
+
+@pytest.mark.parametrize("url, mass, tcp_z, com_z", [
+    ("package://hfic_drake/polishing_tool.sdf", 0.45, 0.105, 0.0444444),
+    ("package://hfic_drake/polishing_tool_long_heavy.sdf", 1.5, 0.205, 0.093)])
+def test_tools_mass_centre_and_tcp_match_their_specification(url, mass, tcp_z, com_z):
+    """The sensitivity study's long heavy tool and the default tool: total mass, centre of
+    mass on the axis, TCP at the pad tip (pad centre + radius), a physical inertia."""
+    builder, plant, scene_graph, parser = _new_plant()
+    (tool,) = parser.AddModels(url=url)
+    plant.Finalize()
+    body = plant.GetBodyByName("tool_body", tool)
+    inertia = body.default_spatial_inertia()
+    assert body.default_mass() == pytest.approx(mass)
+    np.testing.assert_allclose(inertia.get_com(), [0.0, 0.0, com_z], atol=1e-6)
+    assert inertia.CalcRotationalInertia().CouldBePhysicallyValid()
+    tcp = plant.GetFrameByName("tcp", tool).GetFixedPoseInBodyFrame().translation()
+    (pad,) = plant.GetCollisionGeometriesForBody(body)
+    inspector = scene_graph.model_inspector()
+    pad_z = inspector.GetPoseInFrame(pad).translation()[2]
+    np.testing.assert_allclose(tcp, [0.0, 0.0, tcp_z], atol=1e-12)
+    assert pad_z + inspector.GetShape(pad).radius() == pytest.approx(tcp_z)
+
+
+def test_small_cylinder_is_the_cylinder_at_half_the_radius():
+    radii = {}
+    for url in (CYLINDER_URL, "package://hfic_drake/cylinder_small.sdf"):
+        builder, plant, scene_graph, parser = _new_plant()
+        (model,) = parser.AddModels(url=url)
+        plant.Finalize()
+        (body,) = [plant.get_body(b) for b in plant.GetBodyIndices(model)]
+        (surface,) = plant.GetCollisionGeometriesForBody(body)
+        shape = scene_graph.model_inspector().GetShape(surface)
+        radii[url] = (shape.radius(), shape.length())
+    assert radii["package://hfic_drake/cylinder_small.sdf"] == (0.05, 0.6)
+    assert radii[CYLINDER_URL] == (0.10, 0.6)

@@ -99,7 +99,7 @@ def test_the_scenario_sets_the_pad_contact_properties():
     pad's gap less the tet mesh's inset."""
     inset = np.mean(pad_insets())
     for E in (None, 3.0e7):
-        text = "" if E is None else f"robot: {{pad_hydroelastic_modulus: {E}}}"
+        text = "" if E is None else f"robot: {{pad_hydroelastic_modulus: {E:.1f}}}"
         result = simulate(load_scenario(diagrams_dir() / "press_cylinder.yaml", text),
                           progress=False)
         rest = result.t > result.t[-1] - 0.2
