@@ -15,3 +15,5 @@ duration: 5.3
 variants:
   hybrid: "controller: !HybridForceImpedance {}"
   conventional: "controller: !Conventional {}"
+  # The same, with its spring-free normal direction damped like a translational one.
+  conventional_damped: "controller: !Conventional {normal_damping_stiffness: 1500.0}"

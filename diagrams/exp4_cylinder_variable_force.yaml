@@ -17,3 +17,5 @@ duration: 6.7
 variants:
   hybrid: "controller: !HybridForceImpedance {}"
   conventional: "controller: !Conventional {}"
+  # The same, with its spring-free normal direction damped like a translational one.
+  conventional_damped: "controller: !Conventional {normal_damping_stiffness: 1500.0}"

@@ -23,6 +23,8 @@ duration: 4.7
 variants:
   hybrid: "controller: !HybridForceImpedance {}"
   conventional: "controller: !Conventional {}"
+  # The same, with its spring-free normal direction damped like a translational one.
+  conventional_damped: "controller: !Conventional {normal_damping_stiffness: 1500.0}"
   hybrid_no_velocity_term: "controller: !HybridForceImpedance {velocity_coupling: false}"
   # Decoupling: the hybrid force error should not change with the free directions' impedance
   # (K_x doubled) or with the speed of the motion (half the speed: one revolution instead
