@@ -99,3 +99,48 @@ def comparison_figure(runs: dict[str, SimulationResult], title: str, path,
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def speed_curves_figure(curves: dict, title: str, path) -> Path:
+    """Writes the speed curves (variant -> speed_study.SpeedCurve) to `path` (PNG): against
+    the speed scale, the force errors, the smallest force, the contact losses and lift-offs,
+    and the peak speeds. A run outside the robot's envelope is drawn hollow; each variant's
+    contact-loss onset is a dashed vertical line, its actuator-limit onset a dotted one."""
+    fig, axes = plt.subplots(3, 2, figsize=(13, 10), constrained_layout=True)
+    panels = [("force_rms_error_N", "force RMS error [N]", 1.0),
+              ("min_force_N", "min normal force [N]", 1.0),
+              ("contact_loss_count", "contact-loss phases", 1.0),
+              ("max_lift_off_m", "max pad gap [mm]", 1e3),
+              ("peak_joint_speed_norm_rad_s", "peak ||qdot|| [rad/s]", 1.0),
+              ("peak_tcp_angular_speed_rad_s", "peak |omega| [rad/s]", 1.0)]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (name, curve) in enumerate(curves.items()):
+        color = colors[i % len(colors)]
+        ls = _LINE_STYLES[i % len(_LINE_STYLES)]
+        inside = np.array([m["within_envelope"] for m in curve.metrics])
+        scales = np.array(curve.scales)
+        loss, limit = curve.loss_onset(), curve.actuator_onset()
+        for ax, (key, label, unit) in zip(axes.flat, panels):
+            values = unit * np.array([m[key] for m in curve.metrics], dtype=float)
+            ax.plot(scales, values, color=color, ls=ls, lw=1.5, label=name)
+            ax.plot(scales[inside], values[inside], "o", color=color)
+            ax.plot(scales[~inside], values[~inside], "o", mfc="none", color=color,
+                    label=f"{name} {ENVELOPE_MARK} outside the envelope"
+                    if (~inside).any() else None)
+            if loss is not None:
+                ax.axvline(loss.speed_scale, color=color, ls="--", lw=1,
+                           label=f"{name}: contact-loss onset")
+            if limit is not None:
+                ax.axvline(limit.speed_scale, color=color, ls=":", lw=1,
+                           label=f"{name}: actuator-limit onset")
+            ax.set_ylabel(label)
+    for ax in axes.flat:
+        ax.set_xlabel("speed scale")
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=7, loc="best")
+    fig.suptitle(title)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

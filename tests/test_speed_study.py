@@ -68,3 +68,16 @@ def test_bad_curves_are_rejected_and_the_table_names_both_onsets():
     assert "contact-loss onset    scale 1.000: ||qdot|| 0.80 rad/s" in text
     assert "actuator-limit onset  scale 2.000: ||qdot|| 1.60 rad/s" in text
     assert "(joint velocity)" in text
+
+
+def test_the_speed_curves_figure_is_drawn(tmp_path):
+    from hfic_drake.figures import speed_curves_figure
+
+    curves = {"conventional": SpeedCurve("conventional", SCALES, [
+        run(0.4), run(0.8, 2), run(1.2, 3), run(1.6, 0, "joint velocity")]),
+        "hybrid": SpeedCurve("hybrid", SCALES, [run(0.7), run(1.5), run(2.9), run(3.5)])}
+    for c in curves.values():
+        for m in c.metrics:
+            m["max_lift_off_m"] = 0.0
+    path = speed_curves_figure(curves, "test", tmp_path / "curves.png")
+    assert path.stat().st_size > 20_000
