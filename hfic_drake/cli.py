@@ -3,12 +3,17 @@
     hfic run [SCENARIO] [--scenario-text YAML] [--duration S] [--out DIR]
              [--graphviz FILE] [--json FILE] [--meshcat [--meshcat-port P]] [--html FILE]
     hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
-             [--out DIR] [--json FILE] [--html DIR]
+             [--out DIR] [--json FILE] [--html DIR] [--workers N | --scheduler ADDRESS]
     hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--low X] [--high Y]
-             [--iterations N] [--json FILE]
+             [--iterations N] [--json FILE] [--workers N | --scheduler ADDRESS]
+    hfic sweep SWEEP_FILE [--out DIR] [--duration S] [--run-timeout S] [--resume]
+             [--best METRIC [--maximize]] [--workers N | --scheduler ADDRESS]
+    hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
+             [--maximize]
 """
 
 import argparse
+import contextlib
 import json
 import signal
 import sys
@@ -18,6 +23,7 @@ from pathlib import Path
 from .metrics import summary
 from .resources import diagrams_dir
 from .controllers import SingularityError
+from .executor import Interrupted
 from .scenario import ScenarioError, load_scenario
 
 DEFAULT_SCENARIO = diagrams_dir() / "approach_flat.yaml"
@@ -98,7 +104,8 @@ def _compare(args) -> int:
 
     scenario = _load(args)
     names = _variants(args, scenario)
-    runs = compare(scenario, names, html_dir=args.html)
+    with _parallel(args) as (client, stop):
+        runs = compare(scenario, names, html_dir=args.html, client=client, stop=stop)
     table = {name: metrics for name, (_, metrics) in runs.items()}
     stem = Path(args.scenario).stem
     print(f"{stem}: path phase {runs[names[0]][0].path_start_time:.3f} ... "
@@ -114,16 +121,17 @@ def _compare(args) -> int:
 
 
 def _speed_limit(args) -> int:
-    from .compare import speed_limit
+    from .compare import speed_limits
 
     scenario = _load(args)
     if not 0.0 < args.low < args.high:
         raise ScenarioError(f"need 0 < --low < --high, got {args.low}, {args.high}")
-    out = {}
-    for name in _variants(args, scenario):
-        print(f"searching the speed limit of '{name}' ...", flush=True)
-        out[name] = speed_limit(scenario, name, args.low, args.high,
-                                args.iterations).as_dict()
+    names = _variants(args, scenario)
+    print(f"searching the speed limit of {', '.join(names)} ...", flush=True)
+    with _parallel(args) as (client, stop):
+        limits = speed_limits(scenario, names, args.low, args.high, args.iterations,
+                              client=client, stop=stop)
+    out = {name: limit.as_dict() for name, limit in limits.items()}
     print(f"{'variant':>14}  {'speed_scale':>11}  {'limited by':>14}  {'TCP [m/s]':>9}  "
           f"{'omega [rad/s]':>13}  {'||qdot|| [rad/s]':>16}")
     for name, v in out.items():
@@ -133,6 +141,123 @@ def _speed_limit(args) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote the result to {args.json}")
+    return 0
+
+
+@contextlib.contextmanager
+def _parallel(args):
+    """(Dask client or None, stop event): `--workers 0` runs in this process. SIGINT and
+    SIGTERM end the runs in flight (Interrupted, exit code 130)."""
+    from .executor import dask_client, stop_on_signals
+
+    with stop_on_signals() as stop:
+        if args.workers == 0 and not args.scheduler:
+            yield None, stop
+            return
+        with dask_client(args.workers, args.scheduler) as client:
+            yield client, stop
+
+
+def _add_executor_arguments(parser, in_process: bool = True):
+    parser.add_argument(
+        "--workers", type=int, default=None,
+        help="Dask LocalCluster of N single-threaded worker processes (default: the number "
+        "of cores)" + ("; 0: run in this process, one run at a time" if in_process else ""))
+    parser.add_argument("--scheduler", default=None,
+                        help="address of a running Dask scheduler (e.g. tcp://host:8786) to "
+                        "run on instead of a LocalCluster")
+
+
+def _sweep(args) -> int:
+    if args.paths[0] == "plot":
+        return _sweep_plot(args)
+    from .executor import Interrupted
+    from .sweep import SweepResult, best_points, load_sweep, run_sweep
+
+    if len(args.paths) != 1:
+        raise ScenarioError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f"--workers must be at least 1, got {args.workers}")
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        raise ScenarioError(f"--run-timeout must be positive, got {args.run_timeout}")
+    if args.duration is not None and not args.duration > 0:
+        raise ScenarioError(f"--duration must be positive, got {args.duration}")
+    sweep = load_sweep(args.paths[0], args.duration)  # every point checked before any run
+    if args.best not in sweep.metrics:
+        raise ScenarioError(f"--best: '{args.best}' is not among the sweep's metrics: "
+                            + ", ".join(sweep.metrics))
+    out = Path(args.out) if args.out else Path("out") / "sweeps" / Path(args.paths[0]).stem
+    if args.resume and not (out / "runs").is_dir():
+        raise ScenarioError(f"--resume: {out} holds no runs to resume")
+    variants = list(dict.fromkeys(p.variant for p in sweep.points))
+    print(f"{args.paths[0]}: {len(sweep.points)} runs ({len(variants)} variants x "
+          f"{len(sweep.points) // len(variants)} points) into {out}", flush=True)
+    try:
+        with _parallel(args) as (client, stop):
+            status = run_sweep(sweep, out, client, args.run_timeout, stop)
+            if status.interrupted:
+                raise Interrupted()
+    except Interrupted:
+        done = len(SweepResult.load(out))
+        print(f"interrupted: {done} of {len(sweep.points)} runs are saved in {out}; run the "
+              "same command again to resume", file=sys.stderr)
+        return 130
+    frame = SweepResult.load(out)
+    counts = frame["status"].value_counts()
+    print(f"{len(frame)} runs in {out}/results.csv ({status.ran} run now, {status.skipped} "
+          "already done): " + ", ".join(f"{counts.get(s, 0)} {s}" for s in
+                                        ("ok", "error", "timeout")))
+    for _, row in frame[frame["status"] != "ok"].iterrows():
+        print(f"  {row['status']} {row['variant']} "
+              + ", ".join(f"{p}={row[p]:g}" for p in sweep.parameters) + f": {row['error']}")
+    best = best_points(frame, args.best, args.maximize)
+    if best.empty:
+        print(f"no ok run to rank by {args.best}")
+        return 0
+    print(f"best point per variant by {args.best} ({'highest' if args.maximize else 'lowest'}):")
+    shown = ["variant", *sweep.parameters,
+             *dict.fromkeys([args.best, "force_rms_error_N", "contact_loss_count",
+                             "peak_joint_speed_norm_rad_s"]).keys()]
+    shown = [c for c in shown if c in frame.columns]
+    print(best[shown].to_string(index=False))
+    return 0
+
+
+def _sweep_plot(args) -> int:
+    from . import sweep_figures
+    from .sweep import SweepResult
+
+    if len(args.paths) != 2:
+        raise ScenarioError("usage: hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] "
+                            "[--pareto METRIC METRIC]")
+    folder = Path(args.paths[1])
+    frame = SweepResult.load(folder)
+    parameters, metrics = frame.attrs["parameters"], frame.attrs["metrics"]
+    if args.x is None and args.pareto is None:
+        raise ScenarioError("hfic sweep plot: give --x (and --y) with --metric, or "
+                            "--pareto METRIC METRIC")
+    for option, value, allowed in (("--x", args.x, parameters), ("--y", args.y, parameters),
+                                   ("--metric", args.metric, metrics),
+                                   *(("--pareto", m, metrics) for m in args.pareto or ())):
+        if value is not None and value not in allowed:
+            raise ScenarioError(f"{option}: '{value}' is not in {folder}'s table; allowed: "
+                                + ", ".join(allowed))
+    written = []
+    if args.x is not None:
+        stem = folder / f"plot_{args.metric}_{args.x}"
+        if args.y is not None:
+            written.append(sweep_figures.heatmap(frame, args.x, args.y, args.metric,
+                                                 f"{stem}_{args.y}.png"))
+        else:
+            others = [p for p in parameters if p != args.x and frame[p].nunique() > 1]
+            written.append(sweep_figures.lines(frame, args.x, args.metric, f"{stem}.png",
+                                               others))
+    if args.pareto is not None:
+        a, b = args.pareto
+        written.append(sweep_figures.pareto(frame, a, b, folder / f"pareto_{a}_{b}.png",
+                                            maximize=(a, b) if args.maximize else ()))
+    for path in written:
+        print(f"wrote {path}")
     return 0
 
 
@@ -213,6 +338,7 @@ def main(argv=None) -> int:
     comp.add_argument("--json", default=None, help="write the table as JSON")
     comp.add_argument("--html", default=None,
                       help="record each variant and write DIR/<variant>.html pages")
+    _add_executor_arguments(comp)
     comp.set_defaults(func=_compare)
     speed = commands.add_parser("speed-limit", help="bisect the speed scale for the fastest "
                                 "run without contact loss, per variant")
@@ -222,7 +348,35 @@ def main(argv=None) -> int:
     speed.add_argument("--high", type=float, default=4.0, help="largest speed scale tried")
     speed.add_argument("--iterations", type=int, default=5, help="bisection steps")
     speed.add_argument("--json", default=None, help="write the result as JSON")
+    _add_executor_arguments(speed)
     speed.set_defaults(func=_speed_limit)
+    sweep = commands.add_parser(
+        "sweep", help="run a sweep file's parameter grid on Dask (resumable), or plot its "
+        "table: hfic sweep plot DIR ...")
+    sweep.add_argument("paths", nargs="+", metavar="SWEEP_FILE | plot DIR",
+                       help="a sweep file (diagrams/sweeps/*.yaml), or 'plot' and a result "
+                       "folder")
+    sweep.add_argument("--out", default=None,
+                       help="result folder (default: out/sweeps/<sweep file name>)")
+    sweep.add_argument("--duration", type=float, default=None,
+                       help="simulated time [s] of every run (overrides the sweep file)")
+    sweep.add_argument("--run-timeout", type=float, default=None,
+                       help="wall time [s] after which a run becomes a 'timeout' row")
+    sweep.add_argument("--resume", action="store_true",
+                       help="require the folder's earlier runs (rerunning always skips them)")
+    sweep.add_argument("--best", default="force_rms_error_N",
+                       help="metric ranking the best point per variant")
+    sweep.add_argument("--maximize", action="store_true",
+                       help="higher --best is better (plot: the Pareto front maximizes)")
+    _add_executor_arguments(sweep, in_process=False)
+    sweep.add_argument("--x", default=None, help="plot: parameter (dotted path) on the x axis")
+    sweep.add_argument("--y", default=None, help="plot: second parameter: a heatmap")
+    sweep.add_argument("--metric", default="force_rms_error_N",
+                       help="plot: the metric drawn against --x (and --y)")
+    sweep.add_argument("--pareto", nargs=2, default=None, metavar="METRIC",
+                       help="plot: scatter of two metrics with the Pareto front (lower is "
+                       "better, or higher with --maximize)")
+    sweep.set_defaults(func=_sweep)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
@@ -232,6 +386,9 @@ def main(argv=None) -> int:
     except (SingularityError, FloatingPointError) as e:  # numerical faults of a run
         print(f"hfic: the simulation stopped: {e}", file=sys.stderr)
         return 1
+    except Interrupted:  # SIGINT / SIGTERM during parallel runs of compare, speed-limit
+        print("hfic: interrupted; the runs in flight were stopped", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

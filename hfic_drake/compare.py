@@ -2,8 +2,10 @@
 
 `compare` runs every entry of `scenario.variants` (a name and the YAML applied on top of the
 scenario) on the same trajectory and returns the results with `metrics.comparison_metrics`.
-`speed_limit` bisects the scenario's `speed_scale` per variant for the fastest run without
+`speed_limits` searches the scenario's `speed_scale` per variant for the fastest run without
 contact loss, and stops at the actuator limits (torque or joint-velocity saturation).
+Given a Dask client (`executor.dask_client`), both run their simulations in parallel on its
+workers: the variants at once, and several speed scales per search round.
 """
 
 import dataclasses as dc
@@ -11,26 +13,42 @@ from pathlib import Path
 
 from . import visualization
 from .builder import build_diagram
+from .executor import gather, scenario_from_text, simulate_text, total_threads
 from .metrics import comparison_metrics
-from .scenario import Scenario, ScenarioError, apply_scenario_text
+from .scenario import Scenario, ScenarioError, apply_scenario_text, dump_scenario
 from .simulation import SimulationResult, run_station, simulate
 
 
-def variant_scenario(scenario: Scenario, name: str, **overrides) -> Scenario:
-    """The scenario of one variant, with dataclass-field overrides (e.g. speed_scale)."""
+def variant_scenario(scenario: Scenario, name: str, overrides: dict | None = None,
+                     source: str | None = None) -> Scenario:
+    """The scenario of one variant, then the dotted `overrides` (e.g. {"speed_scale": 2.0},
+    see overrides.with_overrides) on top, validated; errors name `source`."""
+    from .overrides import with_overrides
+
     if name not in scenario.variants:
         raise ScenarioError(f"variants: no variant '{name}'; the scenario has: "
                             + ", ".join(scenario.variants))
-    return apply_scenario_text(dc.replace(scenario, **overrides), scenario.variants[name],
-                               f"variants.{name}")
+    variant = apply_scenario_text(scenario, scenario.variants[name], f"variants.{name}")
+    if not overrides:
+        return variant
+    return with_overrides(variant, overrides, source or f"variants.{name}")
 
 
 def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
-            html_dir=None) -> dict[str, tuple[SimulationResult, dict]]:
+            html_dir=None, client=None,
+            stop=None) -> dict[str, tuple[SimulationResult, dict]]:
     """Runs the variants (all by default); returns name -> (result, metrics). With
-    `html_dir`, each run is recorded in Meshcat and saved as `html_dir/<name>.html`."""
+    `html_dir`, each run is recorded in Meshcat and saved as `html_dir/<name>.html` (in
+    this process: workers never start Meshcat); otherwise, with a Dask `client`, the
+    variants run in parallel on its workers (`stop`: see executor.gather)."""
+    names = names or list(scenario.variants)
+    if client is not None and html_dir is None:
+        log(f"running {len(names)} variants on {total_threads(client)} Dask workers ...")
+        texts = [dump_scenario(variant_scenario(scenario, name)) for name in names]
+        results = gather(client, client.map(simulate_text, texts, pure=False), stop)
+        return {name: (r, comparison_metrics(r)) for name, r in zip(names, results)}
     runs = {}
-    for name in names or list(scenario.variants):
+    for name in names:
         log(f"running variant '{name}' ...")
         variant = variant_scenario(scenario, name)
         if html_dir is None:
@@ -72,35 +90,75 @@ def _fails(metrics: dict) -> str | None:
     return None
 
 
+def metrics_of_text(scenario_yaml: str) -> dict:
+    """Task: the comparison metrics of one run (the logs stay in the worker)."""
+    return comparison_metrics(simulate_text(scenario_yaml))
+
+
 def speed_limit(scenario: Scenario, name: str, low: float, high: float, iterations: int,
-                progress: bool = True, log=print) -> SpeedLimit:
-    """Bisects speed_scale in [low, high] for variant `name`: the largest scale whose run
-    keeps contact throughout the path phase and never saturates an actuator."""
+                progress: bool = True, log=print, client=None) -> SpeedLimit:
+    """`speed_limits` of one variant."""
+    return speed_limits(scenario, [name], low, high, iterations, progress, log, client)[name]
 
-    def run(scale):
-        result = simulate(variant_scenario(scenario, name, speed_scale=scale),
-                          progress=progress)
-        metrics = comparison_metrics(result)
-        failure = _fails(metrics)
-        log(f"  {name}: speed_scale {scale:.4f}: peak TCP speed "
-            f"{metrics['peak_tcp_speed_m_s']:.3f} m/s, joint-speed norm "
-            f"{metrics['peak_joint_speed_norm_rad_s']:.3f} rad/s -> {failure or 'ok'}")
-        return metrics, failure
 
-    top_metrics, top_failure = run(high)
-    if top_failure is None:
-        return SpeedLimit(name, high, False, "search range", top_metrics)
-    low_metrics, failure = run(low)
-    if failure is not None:  # no speed in the range works: the metrics are of the low run
-        return SpeedLimit(name, 0.0, failure == "actuator limit",
-                          f"{failure} already at speed_scale {low}", low_metrics)
-    good_metrics = low_metrics
-    good, bad, bad_failure = low, high, top_failure
-    for _ in range(iterations):
-        middle = 0.5 * (good + bad)
-        metrics, failure = run(middle)
-        if failure is None:
-            good, good_metrics = middle, metrics
+def speed_limits(scenario: Scenario, names: list[str], low: float, high: float,
+                 iterations: int, progress: bool = True, log=print, client=None,
+                 stop=None) -> dict[str, SpeedLimit]:
+    """Searches speed_scale in [low, high] per variant: the largest scale whose run keeps
+    contact throughout the path phase and never saturates an actuator.
+
+    After the two ends, each of `iterations` rounds probes k scales evenly spaced inside
+    the bracket [largest good, smallest failing] of every variant still searching, and
+    narrows the bracket to the probes around the first failure: k = 1 (serially, without
+    a client) is a bisection; with a Dask client k is the number of workers shared by the
+    variants, so a round shrinks the bracket (k + 1) times."""
+
+    def evaluate(probes: list[tuple[str, float]]) -> list[tuple[dict, str | None]]:
+        texts = [dump_scenario(variant_scenario(scenario, n, {"speed_scale": scale}))
+                 for n, scale in probes]
+        if client is None:
+            all_metrics = [comparison_metrics(simulate(scenario_from_text(t),
+                                                       progress=progress)) for t in texts]
         else:
-            bad, bad_failure = middle, failure
-    return SpeedLimit(name, good, bad_failure == "actuator limit", bad_failure, good_metrics)
+            all_metrics = gather(client, client.map(metrics_of_text, texts, pure=False),
+                                 stop)
+        out = []
+        for (n, scale), metrics in zip(probes, all_metrics):
+            failure = _fails(metrics)
+            log(f"  {n}: speed_scale {scale:.4f}: peak TCP speed "
+                f"{metrics['peak_tcp_speed_m_s']:.3f} m/s, joint-speed norm "
+                f"{metrics['peak_joint_speed_norm_rad_s']:.3f} rad/s -> {failure or 'ok'}")
+            out.append((metrics, failure))
+        return out
+
+    found = {}
+    brackets = {}  # name -> [good scale, good metrics, bad scale, bad failure]
+    ends = evaluate([(n, s) for n in names for s in (high, low)])
+    for i, n in enumerate(names):
+        (top_metrics, top_failure), (low_metrics, low_failure) = ends[2 * i], ends[2 * i + 1]
+        if top_failure is None:
+            found[n] = SpeedLimit(n, high, False, "search range", top_metrics)
+        elif low_failure is not None:  # no speed in the range works: the low run's metrics
+            found[n] = SpeedLimit(n, 0.0, low_failure == "actuator limit",
+                                  f"{low_failure} already at speed_scale {low}", low_metrics)
+        else:
+            brackets[n] = [low, low_metrics, high, top_failure]
+    for _ in range(iterations):
+        if not brackets:
+            break
+        k = 1 if client is None else max(1, total_threads(client) // len(brackets))
+        probes = [(n, b[0] + (b[2] - b[0]) * j / (k + 1))
+                  for n, b in brackets.items() for j in range(1, k + 1)]
+        results = evaluate(probes)
+        for n, b in brackets.items():
+            mine = [(scale, m, f) for (pn, scale), (m, f) in zip(probes, results) if pn == n]
+            failures = [(scale, f) for scale, _, f in mine if f is not None]
+            if failures:
+                b[2], b[3] = min(failures, key=lambda x: x[0])
+            passing = [(scale, m) for scale, m, f in mine if f is None and scale < b[2]]
+            if passing:
+                b[0], b[1] = max(passing, key=lambda x: x[0])
+    for n, (good, good_metrics, _, bad_failure) in brackets.items():
+        found[n] = SpeedLimit(n, good, bad_failure == "actuator limit", bad_failure,
+                              good_metrics)
+    return {n: found[n] for n in names}

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 from pydrake.common.schema import Transform
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from .torque_loop import FlexibleJointParameters
@@ -517,6 +517,15 @@ def apply_scenario_text(scenario: Scenario, text: str, source: str) -> Scenario:
     result = _parse_text(text, source, copy.deepcopy(scenario))
     validate_scenario(result, source)
     return result
+
+
+def dump_scenario(s: Scenario) -> str:
+    """The YAML of `s` that `apply_scenario_text(Scenario(), text)` reads back into an equal
+    scenario (yaml_dump_typed leaves out a null field, which would then load as its
+    default)."""
+    text = yaml_dump_typed(s)
+    nulls = [f.name for f in dc.fields(s) if getattr(s, f.name) is None]
+    return text + "".join(f"{name}: null\n" for name in nulls)
 
 
 def _check_models(s: Scenario, source: str) -> None:

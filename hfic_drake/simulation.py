@@ -11,12 +11,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import Simulator
+from tqdm import tqdm
 
 from .arm import NUM_JOINTS
 from .builder import Station, build_diagram
-from .scenario import Scenario
+from .scenario import Scenario, dump_scenario
 
 _CHUNK = 0.05  # [s] of simulated time between progress updates
 _PROGRESS_AFTER = 2.0  # [s] of wall time before a progress bar appears
@@ -75,19 +75,6 @@ class SimulationResult:
         return SimulationResult(**values)
 
 
-def _progress(fraction: float, t: float, duration: float, wall: float) -> None:
-    """A bar redrawn in place on a terminal; into a file, a line per quarter."""
-    width = 30
-    filled = int(round(width * fraction))
-    text = (f"[{'#' * filled}{'-' * (width - filled)}] {100 * fraction:5.1f}% "
-            f"t = {t:6.3f} / {duration:.3f} s, wall {wall:6.1f} s")
-    if sys.stderr.isatty():
-        sys.stderr.write("\r" + text)
-    elif int(4 * fraction) > int(4 * (fraction - _CHUNK / duration)):
-        sys.stderr.write(text + "\n")
-    sys.stderr.flush()
-
-
 def run_station(station: Station, duration: float, progress: bool = True,
                 before_run=None) -> SimulationResult:
     """Simulates a built station for `duration` seconds and collects its logs.
@@ -99,18 +86,22 @@ def run_station(station: Station, duration: float, progress: bool = True,
         before_run(simulator)
     simulator.Initialize()
     start = time.perf_counter()
-    shown = False
+    bar = None
     t = 0.0
     while t < duration - 1e-12:
         t = min(t + _CHUNK, duration)
         simulator.AdvanceTo(t)
-        wall = time.perf_counter() - start
-        if progress and wall > _PROGRESS_AFTER:
-            _progress(t / duration, t, duration, wall)
-            shown = True
+        if bar is not None:
+            bar.update(t - bar.n)
+        elif progress and time.perf_counter() - start > _PROGRESS_AFTER:
+            # Into a log file, a line now and then instead of a redraw per chunk.
+            bar = tqdm(total=duration, initial=t, unit="s", desc="simulated", leave=False,
+                       mininterval=0.2 if sys.stderr.isatty() else 15.0,
+                       bar_format="{desc} {n:.2f}/{total:.2f} s |{bar}| wall {elapsed} "
+                       "eta {remaining}")
     wall = time.perf_counter() - start
-    if shown and sys.stderr.isatty():
-        sys.stderr.write("\n")
+    if bar is not None:
+        bar.close()
     return _collect(station, context, wall, duration)
 
 
@@ -146,7 +137,7 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
     desired = log("desired_motion")[1]
     p_des = desired[:, 0:3]
     coords_des = np.array([surface.coordinates(pi) for pi in p_des])
-    scenario_yaml = yaml_dump_typed(station.scenario)
+    scenario_yaml = dump_scenario(station.scenario)
     return SimulationResult(
         scenario_yaml=scenario_yaml, controller=type(station.controller).__name__,
         t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
