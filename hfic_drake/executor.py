@@ -35,7 +35,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
     if n < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR,
+                      dashboard_address=":0", silence_logs=logging.ERROR,
                       env=SINGLE_THREADED) as cluster, Client(cluster) as client:
         try:
             yield client

@@ -16,6 +16,7 @@ import itertools
 import json
 import math
 import os
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -89,13 +90,22 @@ def metric_names() -> list[str]:
     return [key for key, _, _ in COMPARISON_ROWS]
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML 1.2 numbers, as Drake's reader takes them: 1e4 is a float, not a string."""
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float",
+                              re.compile(r"^[-+]?[0-9][0-9_]*(\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+                              list("-+0123456789"))
+
+
 def _read_spec(path: Path) -> SweepSpec:
     source = str(path)
     if not path.is_file():
         raise ScenarioError(f"{source}: no such sweep file")
     text = path.read_text()
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as e:
         raise ScenarioError(f"{source}: not valid YAML: {e}") from None
     if not isinstance(data, dict):
