@@ -20,15 +20,16 @@ except ImportError as e:  # Only outside CI may the notebook runner be missing.
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
 # The package modules a notebook may use: its public API.
-PUBLIC_MODULES = {"hfic_drake", "hfic_drake.builder", "hfic_drake.metrics",
-                  "hfic_drake.resources", "hfic_drake.scenario", "hfic_drake.simulation",
-                  "hfic_drake.visualization"}
+PUBLIC_MODULES = {"hfic_drake", "hfic_drake.builder", "hfic_drake.executor",
+                  "hfic_drake.metrics", "hfic_drake.overrides", "hfic_drake.resources",
+                  "hfic_drake.scenario", "hfic_drake.simulation", "hfic_drake.sweep",
+                  "hfic_drake.sweep_figures", "hfic_drake.visualization"}
 KERNEL = "hfic-test-python"
 
 
 def test_notebooks_are_shipped():
     assert {p.stem for p in NOTEBOOKS} >= {
-        "01_quickstart", "02_hybrid_vs_conventional", "03_tuning"}
+        "01_quickstart", "02_hybrid_vs_conventional", "03_tuning", "04_gain_sweep"}
 
 
 @pytest.fixture
