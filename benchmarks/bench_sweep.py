@@ -1,0 +1,61 @@
+"""Wall time of the same 8 sweep runs on a LocalCluster of 1 worker and of 2 workers, in one
+invocation, and the speed-up.
+
+    python benchmarks/bench_sweep.py [--duration S] [--runs N]
+
+The runs are the hybrid controller on the fast circle (`circle_flat.yaml`, on the table from
+the start), N distinct speed scales of `--duration` simulated seconds each. Each cluster is
+warmed up first (every worker imports pydrake and builds one diagram), so the figures are
+of the runs, not of the process start. On a shared machine the ratio is what the free cores
+allowed at the time: run it on an otherwise idle one.
+"""
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from hfic_drake.builder import build_diagram
+from hfic_drake.executor import dask_client, scenario_from_text
+from hfic_drake.resources import diagrams_dir
+from hfic_drake.sweep import load_sweep, run_sweep
+
+
+def warm_up(scenario_yaml: str) -> None:
+    """On each worker: import pydrake and the package, build one diagram."""
+    build_diagram(scenario_from_text(scenario_yaml))
+
+
+def timed_sweep(sweep, workers: int, folder: Path) -> float:
+    with dask_client(workers=workers) as client:
+        client.run(warm_up, sweep.points[0].scenario_yaml)
+        start = time.perf_counter()
+        status = run_sweep(sweep, folder, client, progress=False)
+        wall = time.perf_counter() - start
+    if status.ran != len(sweep.points) or status.failed:
+        raise RuntimeError(f"the benchmark sweep did not complete: {status}")
+    return wall
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=0.5, help="simulated s per run")
+    parser.add_argument("--runs", type=int, default=8)
+    args = parser.parse_args()
+    scales = [round(0.5 + 0.25 * i, 2) for i in range(args.runs)]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.yaml"
+        path.write_text(f"scenario: {diagrams_dir() / 'circle_flat.yaml'}\n"
+                        f"variants: [hybrid]\ngrid: {{speed_scale: {scales}}}\n"
+                        f"duration: {args.duration}\n")
+        sweep = load_sweep(path)
+        walls = {n: timed_sweep(sweep, n, Path(tmp) / f"out{n}") for n in (1, 2)}
+    print(f"{len(sweep.points)} runs of {args.duration} s simulated (circle_flat, hybrid)")
+    for n, wall in walls.items():
+        print(f"  {n} worker{'s' if n > 1 else ' '}: {wall:7.2f} s wall, "
+              f"{wall / len(sweep.points):.2f} s per run")
+    print(f"  speed-up on 2 workers: {walls[1] / walls[2]:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
