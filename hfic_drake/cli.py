@@ -104,7 +104,7 @@ def _compare(args) -> int:
 
     scenario = _load(args)
     names = _variants(args, scenario)
-    with _parallel(args) as (client, stop):
+    with _parallel(args, in_process=bool(args.html)) as (client, stop):  # Meshcat: here
         runs = compare(scenario, names, html_dir=args.html, client=client, stop=stop)
     table = {name: metrics for name, (_, metrics) in runs.items()}
     stem = Path(args.scenario).stem
@@ -145,17 +145,19 @@ def _speed_limit(args) -> int:
 
 
 @contextlib.contextmanager
-def _parallel(args):
-    """(Dask client or None, stop event): `--workers 0` runs in this process. SIGINT and
-    SIGTERM end the runs in flight (Interrupted, exit code 130)."""
+def _parallel(args, in_process: bool = False):
+    """(Dask client, stop event), or (None, None) with `--workers 0` or `in_process`: then
+    the runs are made in this process, and Ctrl-C is Python's KeyboardInterrupt. On Dask,
+    SIGINT and SIGTERM end the runs in flight (Interrupted, exit code 130)."""
     from .executor import dask_client, stop_on_signals
 
-    with stop_on_signals() as stop:
-        if args.workers == 0 and not args.scheduler:
-            yield None, stop
-            return
-        with dask_client(args.workers, args.scheduler) as client:
-            yield client, stop
+    if args.workers is not None and args.workers < 0:
+        raise ScenarioError(f"--workers must be 0 (this process) or more, got {args.workers}")
+    if in_process or (args.workers == 0 and not args.scheduler):
+        yield None, None
+        return
+    with stop_on_signals() as stop, dask_client(args.workers, args.scheduler) as client:
+        yield client, stop
 
 
 def _add_executor_arguments(parser, in_process: bool = True):
