@@ -158,8 +158,6 @@ def _samples(spec: SweepSpec, source: str) -> list[dict]:
 def load_sweep(path, duration: float | None = None) -> Sweep:
     """Reads a sweep file and resolves (and validates) the scenario of every point;
     `duration` overrides the file's. Raises ScenarioError naming the file and the key."""
-    from .overrides import with_overrides
-
     path = Path(path)
     source = str(path)
     spec = _read_spec(path)
@@ -167,6 +165,9 @@ def load_sweep(path, duration: float | None = None) -> Sweep:
         raise ScenarioError(f"{source}: 'scenario' (the base scenario file) is missing")
     if not spec.grid and spec.random is None:
         raise ScenarioError(f"{source}: give the parameters in 'grid' and/or 'random'")
+    if not (path.parent / spec.scenario).is_file():
+        raise ScenarioError(f"{source}: 'scenario': no such file {path.parent / spec.scenario} "
+                            "(the path is relative to the sweep file's folder)")
     base = load_scenario(path.parent / spec.scenario)
     variants = spec.variants or list(base.variants)
     unknown = [v for v in variants if v not in base.variants]

@@ -30,7 +30,7 @@ SWEEPS = sorted((diagrams_dir() / "sweeps").glob("*.yaml"))
 
 def write_sweep(folder: Path, text: str, name: str = "sweep.yaml") -> Path:
     path = folder / name
-    path.write_text(f"scenario: {CIRCLE}\n" + text)
+    path.write_text(text if text.startswith("scenario:") else f"scenario: {CIRCLE}\n" + text)
     return path
 
 
@@ -132,6 +132,8 @@ MALFORMED = {
     "log_range_at_zero": ("random: {samples: 2, ranges: {impedance.damping_ratio: "
                           "{low: 0.0, high: 1.0, log: true}}}",
                           ["random.ranges.impedance.damping_ratio", "low > 0"]),
+    "missing_scenario": ("scenario: nowhere.yaml\ngrid: {speed_scale: [1.0]}",
+                         ["'scenario'", "nowhere.yaml", "relative to the sweep file"]),
     "not_a_number": ("grid: {speed_scale: [fast]}", ["grid.speed_scale[0]", "number"]),
 }
 
