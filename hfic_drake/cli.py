@@ -173,7 +173,6 @@ def _add_executor_arguments(parser, in_process: bool = True):
 def _sweep(args) -> int:
     if args.paths[0] == "plot":
         return _sweep_plot(args)
-    from .executor import Interrupted
     from .sweep import SweepResult, best_points, load_sweep, run_sweep
 
     if len(args.paths) != 1:
@@ -200,7 +199,7 @@ def _sweep(args) -> int:
             if status.interrupted:
                 raise Interrupted()
     except Interrupted:
-        done = len(SweepResult.load(out))
+        done = len(SweepResult.load(out)) if (out / "sweep.json").is_file() else 0
         print(f"interrupted: {done} of {len(sweep.points)} runs are saved in {out}; run the "
               "same command again to resume", file=sys.stderr)
         return 130

@@ -397,6 +397,7 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
         bar.close()
         if pending:
             client.cancel(list(pending))
+    if not interrupted:  # (results.csv is already up to date)
         result.write_tables()
     return SweepRun(len(sweep.points), skipped, ran, failed, interrupted)
 
