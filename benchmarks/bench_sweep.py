@@ -6,8 +6,9 @@ invocation, and the speed-up.
 The runs are the hybrid controller on the fast circle (`circle_flat.yaml`, on the table from
 the start), N distinct speed scales of `--duration` simulated seconds each. Each cluster is
 warmed up first (every worker imports pydrake and builds one diagram), so the figures are
-of the runs, not of the process start. On a shared machine the ratio is what the free cores
-allowed at the time: run it on an otherwise idle one.
+of the runs, not of the process start. The time of one run inside its worker tells
+contention from overhead: if it grows with the number of workers, the cores were not free
+(on a shared machine the ratio is what the free cores allowed: run it on an idle one).
 """
 
 import argparse
@@ -18,7 +19,7 @@ from pathlib import Path
 from hfic_drake.builder import build_diagram
 from hfic_drake.executor import dask_client, scenario_from_text
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.sweep import load_sweep, run_sweep
+from hfic_drake.sweep import SweepResult, load_sweep, run_sweep
 
 
 def warm_up(scenario_yaml: str) -> None:
@@ -26,7 +27,8 @@ def warm_up(scenario_yaml: str) -> None:
     build_diagram(scenario_from_text(scenario_yaml))
 
 
-def timed_sweep(sweep, workers: int, folder: Path) -> float:
+def timed_sweep(sweep, workers: int, folder: Path) -> tuple[float, float]:
+    """(wall time of the sweep, mean wall time of one run inside its worker) [s]."""
     with dask_client(workers=workers) as client:
         client.run(warm_up, sweep.points[0].scenario_yaml)
         start = time.perf_counter()
@@ -34,7 +36,7 @@ def timed_sweep(sweep, workers: int, folder: Path) -> float:
         wall = time.perf_counter() - start
     if status.ran != len(sweep.points) or status.failed:
         raise RuntimeError(f"the benchmark sweep did not complete: {status}")
-    return wall
+    return wall, float(SweepResult.load(folder)["wall_time_s"].mean())
 
 
 def main():
@@ -51,10 +53,10 @@ def main():
         sweep = load_sweep(path)
         walls = {n: timed_sweep(sweep, n, Path(tmp) / f"out{n}") for n in (1, 2)}
     print(f"{len(sweep.points)} runs of {args.duration} s simulated (circle_flat, hybrid)")
-    for n, wall in walls.items():
-        print(f"  {n} worker{'s' if n > 1 else ' '}: {wall:7.2f} s wall, "
-              f"{wall / len(sweep.points):.2f} s per run")
-    print(f"  speed-up on 2 workers: {walls[1] / walls[2]:.2f}x")
+    for n, (wall, run) in walls.items():
+        print(f"  {n} worker{'s' if n > 1 else ' '}: {wall:7.2f} s wall; one run takes "
+              f"{run:.2f} s in its worker")
+    print(f"  speed-up on 2 workers: {walls[1][0] / walls[2][0]:.2f}x")
 
 
 if __name__ == "__main__":
