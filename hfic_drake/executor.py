@@ -14,8 +14,8 @@ import signal
 import threading
 
 # A worker's math libraries run single-threaded: the parallelism is one run per worker
-# process, and a second level of threads on the shared cores only adds contention. Set in
-# the worker's environment before it starts, so before it imports numpy.
+# process, and a second level of threads on the shared cores only adds contention. They
+# must be in the worker's environment when its process starts, before it imports numpy.
 SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                    "MKL_NUM_THREADS": "1"}
 
@@ -24,7 +24,12 @@ SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
 def dask_client(workers: int | None = None, scheduler: str | None = None):
     """A Client on a new LocalCluster of `workers` single-threaded processes (default: the
     number of cores), or on the cluster of `scheduler` (an address such as
-    tcp://host:8786); the LocalCluster is closed on exit."""
+    tcp://host:8786); the LocalCluster is closed on exit.
+
+    For a LocalCluster, SINGLE_THREADED is written into this process's environment: the
+    nanny passes its own process's values of these variables (over its configuration) to
+    the processes it spawns, and writes them into its environment itself before each spawn
+    (so this process's numpy, already loaded, keeps its threads)."""
     from distributed import Client, LocalCluster  # (not imported by `hfic --help`)
 
     if scheduler:
@@ -34,9 +39,10 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
+    os.environ.update(SINGLE_THREADED)
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR,
-                      env=SINGLE_THREADED) as cluster, Client(cluster) as client:
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
         try:
             yield client
         except Interrupted:

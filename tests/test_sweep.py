@@ -16,7 +16,7 @@ import pytest
 
 from hfic_drake.cli import main
 from hfic_drake.compare import compare, speed_limits, variant_scenario
-from hfic_drake.executor import dask_client, scenario_from_text
+from hfic_drake.executor import SINGLE_THREADED, dask_client, scenario_from_text
 from hfic_drake.metrics import comparison_metrics
 from hfic_drake.overrides import with_overrides
 from hfic_drake.resources import diagrams_dir
@@ -383,13 +383,17 @@ def test_speed_limit_probes_several_scales_per_round(client):
     assert limit.metrics["contact_loss_count"] == 0
 
 
-def test_workers_are_single_threaded_for_math_libraries(client):
-    env = client.run(lambda: {k: os.environ.get(k) for k in (
-        "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")})
-    assert len(env) == 2
-    for values in env.values():
-        assert values == {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-                          "MKL_NUM_THREADS": "1"}
+def test_workers_start_with_single_threaded_math_libraries(monkeypatch):
+    """Even against this process's own settings, each worker process starts with the
+    variables at 1 (its initial environment, /proc/self/environ, so before numpy loads)."""
+    for name in SINGLE_THREADED:
+        monkeypatch.setenv(name, "4")
+    with dask_client(workers=1) as c:
+        initial = c.run(lambda: dict(item.split("=", 1) for item in open(
+            "/proc/self/environ").read().split("\0") if "=" in item))
+    (environment,) = initial.values()
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        assert environment[name] == "1", name
 
 
 def test_sweep_json_names_the_table_columns(grid_2d):
