@@ -387,6 +387,9 @@ def main(argv=None) -> int:
     except (SingularityError, FloatingPointError) as e:  # numerical faults of a run
         print(f"hfic: the simulation stopped: {e}", file=sys.stderr)
         return 1
+    except ConnectionError as e:  # --scheduler unreachable
+        print(f"hfic: error: {e}", file=sys.stderr)
+        return 2
     except Interrupted:  # SIGINT / SIGTERM during parallel runs of compare, speed-limit
         print("hfic: interrupted; the runs in flight were stopped", file=sys.stderr)
         return 130

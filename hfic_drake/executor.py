@@ -33,7 +33,12 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
     from distributed import Client, LocalCluster  # (not imported by `hfic --help`)
 
     if scheduler:
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler, timeout=10)
+        except OSError as e:  # distributed's own wording, e.g. "Timed out ... after 10 s"
+            raise ConnectionError(f"cannot reach the Dask scheduler at {scheduler}: {e}") \
+                from None
+        with client:
             yield client
         return
     n = workers or os.cpu_count() or 1
