@@ -182,12 +182,13 @@ def _plan_trajectory(scenario, dynamics, surface):
         raise sc.ScenarioError(str(e)) from None
     approach = scenario.approach
     if approach is None:
-        trajectory = DesiredTrajectory(surface, path, path_start_time=scenario.settle_time)
+        trajectory = DesiredTrajectory(surface, path,
+                                       path_start_time=sc.path_start_time(scenario))
     else:
         dynamics.plant.SetPositions(context, q_seed)
         X = dynamics.tcp_pose(context)
         trajectory = DesiredTrajectory(
-            surface, path, path_start_time=approach.duration + approach.hold,
+            surface, path, path_start_time=sc.path_start_time(scenario),
             depth=approach.depth, X_start=(X.translation(), X.rotation().matrix()),
             approach_duration=approach.duration)
     # Every sampled point of the path must be reachable: a clear error before simulating.

@@ -4,8 +4,8 @@
              [--graphviz FILE] [--json FILE] [--meshcat [--meshcat-port P]] [--html FILE]
     hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
              [--out DIR] [--json FILE] [--html DIR] [--workers N | --scheduler ADDRESS]
-    hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--low X] [--high Y]
-             [--iterations N] [--json FILE] [--workers N | --scheduler ADDRESS]
+    hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--scales S1,S2,...]
+             [--ratio FASTER,SLOWER] [--out DIR] [--json FILE] [--workers N | --scheduler ADDRESS]
     hfic sweep SWEEP_FILE [--out DIR] [--duration S] [--run-timeout S] [--resume]
              [--best METRIC [--maximize]] [--workers N | --scheduler ADDRESS]
     hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
@@ -129,27 +129,42 @@ def _compare(args) -> int:
     return 0
 
 
+def _scales(text: str) -> list[float]:
+    try:
+        scales = sorted({float(x) for x in text.split(",") if x.strip()})
+    except ValueError:
+        raise ScenarioError(f"--scales: comma-separated numbers expected, got {text!r}") \
+            from None
+    if not scales or not all(0.0 < x <= 10.0 for x in scales):
+        raise ScenarioError(f"--scales: one or more speed scales in (0, 10], got {text!r}")
+    return scales
+
+
 def _speed_limit(args) -> int:
-    from .compare import speed_limits
+    from .compare import speed_curves
+    from .figures import speed_curves_figure
+    from .speed_study import format_speed_curves, speed_ratio
 
     scenario = _load(args)
-    if not 0.0 < args.low < args.high:
-        raise ScenarioError(f"need 0 < --low < --high, got {args.low}, {args.high}")
     names = _variants(args, scenario)
-    print(f"searching the speed limit of {', '.join(names)} ...", flush=True)
+    scales = _scales(args.scales)
+    faster, _, slower = args.ratio.partition(",")
     with _parallel(args) as (client, stop):
-        limits = speed_limits(scenario, names, args.low, args.high, args.iterations,
-                              client=client, stop=stop)
-    out = {name: limit.as_dict() for name, limit in limits.items()}
-    print(f"{'variant':>14}  {'speed_scale':>11}  {'limited by':>14}  {'TCP [m/s]':>9}  "
-          f"{'omega [rad/s]':>13}  {'||qdot|| [rad/s]':>16}")
-    for name, v in out.items():
-        print(f"{name:>14}  {v['speed_scale']:>11.4f}  {v['limited_by']:>14}  "
-              f"{v['peak_tcp_speed_m_s']:>9.3f}  {v['peak_tcp_angular_speed_rad_s']:>13.3f}  "
-              f"{v['peak_joint_speed_norm_rad_s']:>16.3f}")
+        curves = speed_curves(scenario, names, scales, client=client, stop=stop)
+    print(format_speed_curves(curves))
+    out = {"curves": {n: c.as_dict() for n, c in curves.items()}}
+    if faster in curves and slower in curves:
+        ratio = speed_ratio(curves[faster], curves[slower])
+        print(f"joint-speed ratio {faster} / {slower}: {ratio.text}")
+        out["ratio"] = {"faster": faster, "slower": slower, "value": ratio.value,
+                        "lower_bound": ratio.lower_bound, "text": ratio.text}
+    stem = Path(args.scenario).stem
+    figure = speed_curves_figure(curves, f"{stem}: speed curves",
+                                 Path(args.out) / f"{stem}_speed_curves.png")
+    print(f"wrote the figure to {figure}")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
-        print(f"wrote the result to {args.json}")
+        print(f"wrote the curves to {args.json}")
     return 0
 
 
@@ -350,14 +365,18 @@ def main(argv=None) -> int:
                       help="record each variant and write DIR/<variant>.html pages")
     _add_executor_arguments(comp)
     comp.set_defaults(func=_compare)
-    speed = commands.add_parser("speed-limit", help="bisect the speed scale for the fastest "
-                                "run without contact loss, per variant")
+    speed = commands.add_parser(
+        "speed-limit", help="run the variants on a grid of speed scales: speed curves with "
+        "the contact-loss and the actuator-limit onset of each")
     _add_scenario_arguments(speed)
     speed.add_argument("--variants", default="", help="comma-separated subset of the variants")
-    speed.add_argument("--low", type=float, default=0.25, help="smallest speed scale tried")
-    speed.add_argument("--high", type=float, default=4.0, help="largest speed scale tried")
-    speed.add_argument("--iterations", type=int, default=5, help="bisection steps")
-    speed.add_argument("--json", default=None, help="write the result as JSON")
+    speed.add_argument("--scales", default="0.5,0.75,1.0,1.25,1.5",
+                       help="comma-separated speed scales (default: 0.5,0.75,1.0,1.25,1.5)")
+    speed.add_argument("--ratio", default="hybrid,conventional",
+                       help="FASTER,SLOWER: the variants whose joint-speed ratio is reported "
+                       "(default: hybrid,conventional)")
+    speed.add_argument("--out", default="out", help="folder of the figure (default: out)")
+    speed.add_argument("--json", default=None, help="write the curves as JSON")
     _add_executor_arguments(speed)
     speed.set_defaults(func=_speed_limit)
     sweep = commands.add_parser(

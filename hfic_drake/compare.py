@@ -1,30 +1,29 @@
-"""Running a scenario's controller variants side by side, and searching the speed limit.
+"""Running a scenario's controller variants side by side, and on a grid of speed scales.
 
 `compare` runs every entry of `scenario.variants` (a name and the YAML applied on top of the
 scenario) on the same trajectory and returns the results with `metrics.comparison_metrics`.
-`speed_limits` searches the scenario's `speed_scale` per variant for the fastest run without
-contact loss, and stops at the actuator limits (torque or joint-velocity saturation).
-Given a Dask client (`executor.dask_client`), both run their simulations in parallel on its
-workers: the variants at once, and several speed scales per search round.
+`speed_curves` runs variants on a grid of `speed_scale` values: the curves of
+`speed_study`, with their contact-loss and actuator-limit onsets. Given a Dask client
+(`executor.dask_client`), both run their simulations in parallel on its workers.
 """
 
-import dataclasses as dc
 from pathlib import Path
 
 from . import visualization
 from .builder import build_diagram
 from .executor import gather, scenario_from_text, simulate_text, total_threads
 from .metrics import comparison_metrics
-from .scenario import Scenario, ScenarioError, apply_scenario_text, dump_scenario
+from .overrides import with_overrides
+from .scenario import (Scenario, ScenarioError, apply_scenario_text, dump_scenario,
+                       path_start_time)
 from .simulation import SimulationResult, run_station, simulate
+from .speed_study import SpeedCurve
 
 
 def variant_scenario(scenario: Scenario, name: str, overrides: dict | None = None,
                      source: str | None = None) -> Scenario:
     """The scenario of one variant, then the dotted `overrides` (e.g. {"speed_scale": 2.0},
     see overrides.with_overrides) on top, validated; errors name `source`."""
-    from .overrides import with_overrides
-
     if name not in scenario.variants:
         raise ScenarioError(f"variants: no variant '{name}'; the scenario has: "
                             + ", ".join(scenario.variants))
@@ -66,99 +65,38 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     return runs
 
 
-@dc.dataclass
-class SpeedLimit:
-    variant: str
-    speed_scale: float  # the fastest scale found without contact loss
-    stopped_at_actuator_limit: bool  # the search ended on saturation, not on contact loss
-    limited_by: str  # "contact loss", "actuator limit" or "search range"
-    metrics: dict  # comparison_metrics of the run at speed_scale (or at `low` if none works)
-
-    def as_dict(self) -> dict:
-        """The JSON object of `hfic speed-limit --json`: the metrics plus the search result."""
-        return {"speed_scale": self.speed_scale,
-                "stopped_at_actuator_limit": self.stopped_at_actuator_limit,
-                "limited_by": self.limited_by, **self.metrics}
-
-
-def _fails(metrics: dict) -> str | None:
-    """Why a run ends the search: contact loss (what is searched for) before saturation."""
-    if metrics["contact_loss_count"] > 0:
-        return "contact loss"
-    if metrics["torque_saturation_time_s"] > 0.0 or metrics["velocity_saturation_time_s"] > 0.0:
-        return "actuator limit"
-    return None
-
-
 def metrics_of_text(scenario_yaml: str) -> dict:
     """Task: the comparison metrics of one run (the logs stay in the worker)."""
     return comparison_metrics(simulate_text(scenario_yaml))
 
 
-def speed_limit(scenario: Scenario, name: str, low: float, high: float, iterations: int,
-                progress: bool = True, log=print, client=None) -> SpeedLimit:
-    """`speed_limits` of one variant."""
-    return speed_limits(scenario, [name], low, high, iterations, progress, log, client)[name]
+def covering_duration(scenario: Scenario, speed_scale: float) -> float:
+    """The simulated time that holds the whole path at `speed_scale`, from the scenario's own
+    duration (which holds it at the scenario's speed scale): a path run k times slower
+    takes at most k times as long (its speed ramps do not stretch)."""
+    start = path_start_time(scenario)
+    return start + (scenario.duration - start) * max(1.0, scenario.speed_scale / speed_scale)
 
 
-def speed_limits(scenario: Scenario, names: list[str], low: float, high: float,
-                 iterations: int, progress: bool = True, log=print, client=None,
-                 stop=None) -> dict[str, SpeedLimit]:
-    """Searches speed_scale in [low, high] per variant: the largest scale whose run keeps
-    contact throughout the path phase and never saturates an actuator.
-
-    After the two ends, each of `iterations` rounds probes k scales evenly spaced inside
-    the bracket [largest good, smallest failing] of every variant still searching, and
-    narrows the bracket to the probes around the first failure: k = 1 (serially, without
-    a client) is a bisection; with a Dask client k is the number of workers shared by the
-    variants, so a round shrinks the bracket (k + 1) times."""
-
-    def evaluate(probes: list[tuple[str, float]]) -> list[tuple[dict, str | None]]:
-        texts = [dump_scenario(variant_scenario(scenario, n, {"speed_scale": scale}))
-                 for n, scale in probes]
-        if client is None:
-            all_metrics = [comparison_metrics(simulate(scenario_from_text(t),
-                                                       progress=progress)) for t in texts]
-        else:
-            all_metrics = gather(client, client.map(metrics_of_text, texts, pure=False),
-                                 stop)
-        out = []
-        for (n, scale), metrics in zip(probes, all_metrics):
-            failure = _fails(metrics)
-            log(f"  {n}: speed_scale {scale:.4f}: peak TCP speed "
-                f"{metrics['peak_tcp_speed_m_s']:.3f} m/s, joint-speed norm "
-                f"{metrics['peak_joint_speed_norm_rad_s']:.3f} rad/s -> {failure or 'ok'}")
-            out.append((metrics, failure))
-        return out
-
-    found = {}
-    brackets = {}  # name -> [good scale, good metrics, bad scale, bad failure]
-    ends = evaluate([(n, s) for n in names for s in (high, low)])
-    for i, n in enumerate(names):
-        (top_metrics, top_failure), (low_metrics, low_failure) = ends[2 * i], ends[2 * i + 1]
-        if top_failure is None:
-            found[n] = SpeedLimit(n, high, False, "search range", top_metrics)
-        elif low_failure is not None:  # no speed in the range works: the low run's metrics
-            found[n] = SpeedLimit(n, 0.0, low_failure == "actuator limit",
-                                  f"{low_failure} already at speed_scale {low}", low_metrics)
-        else:
-            brackets[n] = [low, low_metrics, high, top_failure]
-    for _ in range(iterations):
-        if not brackets:
-            break
-        k = 1 if client is None else max(1, total_threads(client) // len(brackets))
-        probes = [(n, b[0] + (b[2] - b[0]) * j / (k + 1))
-                  for n, b in brackets.items() for j in range(1, k + 1)]
-        results = evaluate(probes)
-        for n, b in brackets.items():
-            mine = [(scale, m, f) for (pn, scale), (m, f) in zip(probes, results) if pn == n]
-            failures = [(scale, f) for scale, _, f in mine if f is not None]
-            if failures:
-                b[2], b[3] = min(failures, key=lambda x: x[0])
-            passing = [(scale, m) for scale, m, f in mine if f is None and scale < b[2]]
-            if passing:
-                b[0], b[1] = max(passing, key=lambda x: x[0])
-    for n, (good, good_metrics, _, bad_failure) in brackets.items():
-        found[n] = SpeedLimit(n, good, bad_failure == "actuator limit", bad_failure,
-                              good_metrics)
-    return {n: found[n] for n in names}
+def speed_curves(scenario: Scenario, names: list[str], scales: list[float],
+                 progress: bool = True, log=print, client=None,
+                 stop=None) -> dict[str, SpeedCurve]:
+    """Every variant of `names` at every speed scale (each run long enough for its whole
+    path), in parallel on a Dask `client` if given; returns variant -> SpeedCurve."""
+    scales = sorted(float(s) for s in scales)
+    probes = [(n, s) for n in names for s in scales]
+    texts = []
+    for n, scale in probes:
+        variant = variant_scenario(scenario, n)
+        texts.append(dump_scenario(with_overrides(
+            variant, {"speed_scale": scale, "duration": covering_duration(variant, scale)},
+            f"variants.{n} at speed_scale {scale}")))
+    log(f"running {len(texts)} runs ({len(names)} variants x {len(scales)} speed scales)"
+        + (f" on {total_threads(client)} Dask workers ..." if client else " ..."))
+    if client is None:
+        metrics = [comparison_metrics(simulate(scenario_from_text(t), progress=progress))
+                   for t in texts]
+    else:
+        metrics = gather(client, client.map(metrics_of_text, texts, pure=False), stop)
+    return {n: SpeedCurve(n, scales, [m for (pn, _), m in zip(probes, metrics) if pn == n])
+            for n in names}

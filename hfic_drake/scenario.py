@@ -730,3 +730,9 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
                 any(t < 0.0 for t in f.times):
             raise ScenarioError(f"{source}: 'desired_force.times' must be >= 0 and at least "
                                 f"ramp_time ({f.ramp_time} s) apart, got {f.times}")
+
+
+def path_start_time(s: Scenario) -> float:
+    """When the path (the fast phase) begins [s]: after the approach and its hold, or after
+    `settle_time` when the scenario has no approach."""
+    return s.settle_time if s.approach is None else s.approach.duration + s.approach.hold

@@ -81,3 +81,17 @@ def test_the_speed_curves_figure_is_drawn(tmp_path):
             m["max_lift_off_m"] = 0.0
     path = speed_curves_figure(curves, "test", tmp_path / "curves.png")
     assert path.stat().st_size > 20_000
+
+
+@pytest.mark.parametrize("scale", [0.4, 0.75, 1.0, 1.5])
+def test_each_run_of_a_speed_curve_holds_its_whole_path(scale):
+    from hfic_drake.builder import build_diagram
+    from hfic_drake.compare import covering_duration
+    from hfic_drake.overrides import with_overrides
+    from hfic_drake.resources import diagrams_dir
+    from hfic_drake.scenario import load_scenario
+
+    base = load_scenario(diagrams_dir() / "exp3_cylinder_fast.yaml")
+    duration = covering_duration(base, scale)
+    end = build_diagram(with_overrides(base, {"speed_scale": scale})).trajectory.end_time
+    assert end <= duration <= 2.1 + (base.duration - 2.1) * max(1.0, 1.0 / scale)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from hfic_drake.cli import main
-from hfic_drake.compare import compare, speed_limits, variant_scenario
+from hfic_drake.compare import compare, speed_curves, variant_scenario
 from hfic_drake.executor import SINGLE_THREADED, dask_client, scenario_from_text
 from hfic_drake.metrics import comparison_metrics
 from hfic_drake.overrides import with_overrides
@@ -368,19 +368,16 @@ def test_compare_on_workers_equals_compare_in_process(client):
                                       serial[name][0].normal_force)
 
 
-def test_speed_limit_probes_several_scales_per_round(client):
-    """With 2 workers a round probes 2 scales: the bracket shrinks 3x per round."""
-    scenario = load_scenario(CIRCLE, "path: !Circle {radius: 0.08, peak_speed: 0.3, "
-                             "revolutions: 1.0, ramp_time: 0.3}\nduration: 1.5")
-    lines = []
-    limit = speed_limits(scenario, ["conventional"], 0.25, 4.0, iterations=1, client=client,
-                         log=lines.append)["conventional"]
-    assert len(lines) == 4  # the two ends, then 1.5 and 2.75 at once
-    probed = sorted(float(line.split("speed_scale ")[1].split(":")[0]) for line in lines)
-    assert probed == [0.25, 1.5, 2.75, 4.0]
-    assert limit.speed_scale in probed[:3]
-    assert limit.limited_by in ("contact loss", "actuator limit")
-    assert limit.metrics["contact_loss_count"] == 0
+def test_speed_curves_on_workers_equal_speed_curves_in_process(client):
+    """Every (variant, speed scale) run is a task, with the same metrics as in process."""
+    scenario = load_scenario(CIRCLE, "duration: 0.4")
+    parallel = speed_curves(scenario, ["conventional"], [1.0, 0.5], client=client,
+                            log=lambda *_: None)["conventional"]
+    serial = speed_curves(scenario, ["conventional"], [0.5, 1.0], progress=False,
+                          log=lambda *_: None)["conventional"]
+    assert parallel.scales == serial.scales == [0.5, 1.0]
+    assert parallel.metrics == serial.metrics
+    assert parallel.metrics[0] != parallel.metrics[1]
 
 
 def test_workers_start_with_single_threaded_math_libraries(monkeypatch):
