@@ -7,7 +7,7 @@
     hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--scales S1,S2,...]
              [--ratio FASTER,SLOWER] [--out DIR] [--json FILE] [--workers N | --scheduler ADDRESS]
     hfic sweep SWEEP_FILE [--out DIR] [--duration S] [--run-timeout S] [--resume]
-             [--best METRIC [--maximize]] [--workers N | --scheduler ADDRESS]
+             [--best METRIC [--maximize] [--valid-only]] [--workers N | --scheduler ADDRESS]
     hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
              [--maximize]
 """
@@ -143,7 +143,7 @@ def _scales(text: str) -> list[float]:
 def _speed_limit(args) -> int:
     from .compare import speed_curves
     from .figures import speed_curves_figure
-    from .speed_study import format_speed_curves, speed_ratio
+    from .speed_study import curves_as_dict, format_speed_curves
 
     scenario = _load(args)
     names = _variants(args, scenario)
@@ -152,12 +152,9 @@ def _speed_limit(args) -> int:
     with _parallel(args) as (client, stop):
         curves = speed_curves(scenario, names, scales, client=client, stop=stop)
     print(format_speed_curves(curves))
-    out = {"curves": {n: c.as_dict() for n, c in curves.items()}}
-    if faster in curves and slower in curves:
-        ratio = speed_ratio(curves[faster], curves[slower])
-        print(f"joint-speed ratio {faster} / {slower}: {ratio.text}")
-        out["ratio"] = {"faster": faster, "slower": slower, "value": ratio.value,
-                        "lower_bound": ratio.lower_bound, "text": ratio.text}
+    out = curves_as_dict(curves, faster, slower)
+    if "ratio" in out:
+        print(f"joint-speed ratio {faster} / {slower}: {out['ratio']['text']}")
     stem = Path(args.scenario).stem
     figure = speed_curves_figure(curves, f"{stem}: speed curves",
                                  Path(args.out) / f"{stem}_speed_curves.png")
@@ -197,7 +194,7 @@ def _add_executor_arguments(parser, in_process: bool = True):
 def _sweep(args) -> int:
     if args.paths[0] == "plot":
         return _sweep_plot(args)
-    from .sweep import SweepResult, best_points, load_sweep, run_sweep
+    from .sweep import VALIDITY_METRICS, SweepResult, best_points, load_sweep, run_sweep
 
     if len(args.paths) != 1:
         raise ScenarioError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
@@ -211,6 +208,9 @@ def _sweep(args) -> int:
     if args.best not in sweep.metrics:
         raise ScenarioError(f"--best: '{args.best}' is not among the sweep's metrics: "
                             + ", ".join(sweep.metrics))
+    missing = [m for m in VALIDITY_METRICS if m not in sweep.metrics]
+    if args.valid_only and missing:
+        raise ScenarioError(f"--valid-only needs the sweep's metrics to include {missing}")
     out = Path(args.out) if args.out else Path("out") / "sweeps" / Path(args.paths[0]).stem
     if args.resume and not (out / "runs").is_dir():
         raise ScenarioError(f"--resume: {out} holds no runs to resume")
@@ -235,11 +235,13 @@ def _sweep(args) -> int:
     for _, row in frame[frame["status"] != "ok"].iterrows():
         print(f"  {row['status']} {row['variant']} "
               + ", ".join(f"{p}={row[p]:g}" for p in sweep.parameters) + f": {row['error']}")
-    best = best_points(frame, args.best, args.maximize)
+    best = best_points(frame, args.best, args.maximize, args.valid_only)
+    among = " among the valid runs" if args.valid_only else ""
     if best.empty:
-        print(f"no ok run to rank by {args.best}")
+        print(f"no ok run{among} to rank by {args.best}")
         return 0
-    print(f"best point per variant by {args.best} ({'highest' if args.maximize else 'lowest'}):")
+    print(f"best point per variant by {args.best} ({'highest' if args.maximize else 'lowest'})"
+          f"{among}:")
     shown = ["variant", *sweep.parameters,
              *dict.fromkeys([args.best, "force_rms_error_N", "contact_loss_count",
                              "peak_joint_speed_norm_rad_s"]).keys()]
@@ -395,6 +397,9 @@ def main(argv=None) -> int:
                        help="require the folder's earlier runs (rerunning always skips them)")
     sweep.add_argument("--best", default="force_rms_error_N",
                        help="metric ranking the best point per variant")
+    sweep.add_argument("--valid-only", action="store_true",
+                       help="rank only runs with no contact-loss phase inside the robot's "
+                       "envelope")
     sweep.add_argument("--maximize", action="store_true",
                        help="higher --best is better (plot: the Pareto front maximizes)")
     _add_executor_arguments(sweep, in_process=False)

@@ -114,6 +114,17 @@ def speed_ratio(faster: SpeedCurve, slower: SpeedCurve) -> SpeedRatio:
                       f"{lost.joint_speed_norm_rad_s:.2f} rad/s")
 
 
+def curves_as_dict(curves: dict[str, SpeedCurve], faster: str = "hybrid",
+                   slower: str = "conventional") -> dict:
+    """The JSON object of `hfic speed-limit --json`: every curve with its onsets, and the
+    joint-speed ratio of `faster` over `slower` when both ran."""
+    out = {"curves": {n: c.as_dict() for n, c in curves.items()}}
+    if faster in curves and slower in curves:
+        ratio = speed_ratio(curves[faster], curves[slower])
+        out["ratio"] = {"faster": faster, "slower": slower, **dc.asdict(ratio)}
+    return out
+
+
 def format_speed_curves(curves: dict[str, SpeedCurve]) -> str:
     """Both onsets per variant, then the curves (one row per run)."""
 

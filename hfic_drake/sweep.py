@@ -402,9 +402,16 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
     return SweepRun(len(sweep.points), skipped, ran, failed, interrupted)
 
 
-def best_points(frame, metric: str, maximize: bool = False):
-    """Per variant, the `ok` row with the lowest (or highest) `metric`."""
+VALIDITY_METRICS = ("contact_loss_count", "within_envelope")
+
+
+def best_points(frame, metric: str, maximize: bool = False, valid_only: bool = False):
+    """Per variant, the `ok` row with the lowest (or highest) `metric`; with `valid_only`,
+    among the runs with no contact-loss phase that stay inside the robot's envelope (the
+    tuning criterion of the reproduction's baselines)."""
     ok = frame[frame["status"] == "ok"].dropna(subset=[metric])
+    if valid_only:
+        ok = ok[(ok["contact_loss_count"] == 0) & ok["within_envelope"].astype(bool)]
     if ok.empty:
         return ok
     index = (ok.groupby("variant", sort=False)[metric].idxmax() if maximize else

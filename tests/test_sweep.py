@@ -399,3 +399,18 @@ def test_sweep_json_names_the_table_columns(grid_2d):
     assert info["parameters"] == info["grid_axes"] == ["controller.kp",
                                                        "impedance.damping_ratio"]
     assert info["metrics"] == metric_names() and info["points"] == 4
+
+
+def test_best_points_among_valid_runs_skip_losses_and_runs_outside_the_envelope():
+    import pandas as pd
+
+    from hfic_drake.sweep import best_points
+
+    frame = pd.DataFrame({
+        "variant": ["c"] * 4, "status": ["ok", "ok", "ok", "error"],
+        "controller.kp": [0.0, 1.0, 3.0, 10.0],
+        "force_rms_error_N": [0.9, 0.2, 0.1, float("nan")],
+        "contact_loss_count": [0, 1, 0, 0], "within_envelope": [True, True, False, True]})
+    assert best_points(frame, "force_rms_error_N")["controller.kp"].tolist() == [3.0]
+    assert best_points(frame, "force_rms_error_N", valid_only=True)[
+        "controller.kp"].tolist() == [0.0]
