@@ -111,3 +111,16 @@ def with_overrides(scenario: Scenario, overrides: dict, source: str = "overrides
         _set_field(result, path, value, source)
     validate_scenario(result, source)
     return result
+
+
+def get_field(scenario: Scenario, path: str):
+    """The value at the dotted `path` (as `with_overrides` names it) of `scenario`."""
+    value = scenario
+    for segment in path.split("."):
+        match = _SEGMENT.match(segment)
+        if match is None or not hasattr(value, match.group(1)):
+            raise ScenarioError(f"'{path}' names no field of this scenario")
+        value = getattr(value, match.group(1))
+        if match.group(2) is not None:
+            value = value[int(match.group(2))]
+    return value

@@ -1,13 +1,17 @@
 """REPRODUCTION.md: the seed's Section IV claims against our measurements.
 
-    python -m hfic_drake.reproduction --run     # simulate (about 20 min, serially), then write
+    python -m hfic_drake.reproduction --tune    # the baselines' PI tuning sweeps (recorded)
+    python -m hfic_drake.reproduction --run     # simulate everything, then write the document
     python -m hfic_drake.reproduction           # rewrite REPRODUCTION.md from stored results
     python -m hfic_drake.reproduction --check   # fail if REPRODUCTION.md is not what they give
 
-`--run` executes `hfic compare` on every experiment scenario and `hfic speed-limit` on
-Experiment 3, storing JSON tables and figures in `reproduction/`. The document is rendered
-only from those files, and the test suite checks that it matches them, so the numbers in it
-cannot drift from what the commands printed.
+`--tune` runs the PI tuning sweeps of `TUNING` into `reproduction/tuning/`; their chosen
+gains are then written by hand into the scenario files (each variant's comment names its
+sweep), and the document shows whether the files carry them. `--run` executes `hfic compare`
+on every experiment scenario, the speed curves of Experiment 3 (`hfic speed-limit`) and those
+of its sensitivity study, storing JSON tables and figures in `reproduction/`. The document is
+rendered only from those files, and the test suite checks that it matches them, so the
+numbers in it cannot drift from what the commands printed.
 """
 
 import argparse
@@ -20,25 +24,39 @@ from types import SimpleNamespace
 import numpy as np
 
 from .cli import format_comparison
-from .compare import compare, speed_limit
-from .figures import scenario_figure
+from .compare import compare, speed_curves, variant_scenario
+from .executor import dask_client
+from .figures import scenario_figure, speed_curves_figure
 from .resources import diagrams_dir
 from .scenario import load_scenario
+from .speed_study import SpeedCurve, curves_as_dict, format_speed_curves
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "reproduction"
 DOCUMENT = ROOT / "REPRODUCTION.md"
 EXPERIMENTS = ["sim1_circle_flat", "exp1_figure_eight_flat", "exp2_arc_flat",
                "exp3_cylinder_fast", "exp4_cylinder_variable_force"]
-SPEED_LIMIT = "exp3_cylinder_fast"
-SPEED_RANGE = (0.25, 3.0, 4)  # low, high, bisection steps
-SPEED_LIMIT_VARIANTS = ("hybrid", "conventional")
+# Exp. 3's speed curves: every form of the baseline against the hybrid controller.
+SPEED = "exp3_cylinder_fast"
+SPEED_VARIANTS = ("hybrid", "conventional", "conventional_damped", "conventional_pi")
+SPEED_SCALES = (0.5, 0.75, 1.0, 1.1, 1.25)
+# What it takes to lose contact: every variant (one factor changed) of the sensitivity study.
+SENSITIVITY = "exp3_sensitivity"
+SENSITIVITY_SCALES = (0.6, 0.8, 1.0, 1.1)
+# The PI tuning sweeps (diagrams/sweeps/<name>.yaml): scenario file and variant they tune.
+TUNING = {"exp2_conventional_pi_tuning": ("exp2_arc_flat", "conventional_pi"),
+          "exp2_hybrid_pi_tuning": ("exp2_arc_flat", "hybrid_pi"),
+          "exp3_conventional_pi_tuning": ("exp3_cylinder_fast", "conventional_pi"),
+          "exp3_hybrid_pi_tuning": ("exp3_cylinder_fast", "hybrid_pi")}
+TUNING_METRIC = "force_rms_error_N"
 REFERENCE_RUN = ("sim1_circle_flat", "hybrid", 0.5)  # scenario, variant, duration [s]
 REFERENCE_LOGS = ("t", "q", "v", "tau_applied", "normal_force")
 # The names the criteria use for the stored tables.
 TABLES = {"sim1": "sim1_circle_flat", "exp1": "exp1_figure_eight_flat", "exp2": "exp2_arc_flat",
           "exp3": "exp3_cylinder_fast", "exp4": "exp4_cylinder_variable_force",
-          "exp3_speed": f"{SPEED_LIMIT}_speed_limit"}
+          "exp3_speed": f"{SPEED}_speed_curves", "sensitivity": f"{SENSITIVITY}_speed_curves"}
+SEED_LOSS_ONSET = 0.8  # [rad/s] the seed's conventional contact-loss ||qdot|| in Exp. 3
+SEED_HYBRID_TOP = 2.9  # [rad/s] the seed's hybrid ||qdot|| near saturation in Exp. 3
 
 # Where our setup differs from the seed's, for every row.
 DIFFERENCES = (
@@ -58,23 +76,71 @@ def store_reference_run(results: Path = RESULTS) -> Path:
     return path
 
 
-def run_all(results: Path = RESULTS, log=print) -> None:
+def _write_curves(curves: dict[str, SpeedCurve], name: str, results: Path, log) -> None:
+    (results / f"{name}_speed_curves.json").write_text(
+        json.dumps(curves_as_dict(curves), indent=2) + "\n")
+    speed_curves_figure(curves, f"{name}: speed curves", results / f"{name}_speed_curves.png")
+    log(format_speed_curves(curves))
+
+
+def run_all(results: Path = RESULTS, log=print, workers: int | None = None) -> None:
+    """Every stored run, on a LocalCluster of `workers` processes (default: the cores)."""
     results.mkdir(parents=True, exist_ok=True)
     store_reference_run(results)
-    for name in EXPERIMENTS:
-        path = diagrams_dir() / f"{name}.yaml"
-        scenario = load_scenario(path)
-        runs = compare(scenario, log=log)
-        table = {variant: metrics for variant, (_, metrics) in runs.items()}
-        (results / f"{name}.json").write_text(json.dumps(table, indent=2) + "\n")
-        scenario_figure({v: r for v, (r, _) in runs.items()}, scenario, name,
-                        results / f"{name}.png")
-        log(format_comparison(table))
-    scenario = load_scenario(diagrams_dir() / f"{SPEED_LIMIT}.yaml")
-    limits = {}
-    for variant in SPEED_LIMIT_VARIANTS:
-        limits[variant] = speed_limit(scenario, variant, *SPEED_RANGE, log=log).as_dict()
-    (results / f"{SPEED_LIMIT}_speed_limit.json").write_text(json.dumps(limits, indent=2) + "\n")
+    with dask_client(workers) as client:
+        for name in EXPERIMENTS:
+            scenario = load_scenario(diagrams_dir() / f"{name}.yaml")
+            runs = compare(scenario, log=log, client=client)
+            table = {variant: metrics for variant, (_, metrics) in runs.items()}
+            (results / f"{name}.json").write_text(json.dumps(table, indent=2) + "\n")
+            scenario_figure({v: r for v, (r, _) in runs.items()}, scenario, name,
+                            results / f"{name}.png")
+            log(format_comparison(table))
+        scenario = load_scenario(diagrams_dir() / f"{SPEED}.yaml")
+        _write_curves(speed_curves(scenario, list(SPEED_VARIANTS), list(SPEED_SCALES),
+                                   log=log, client=client), SPEED, results, log)
+        scenario = load_scenario(diagrams_dir() / f"{SENSITIVITY}.yaml")
+        _write_curves(speed_curves(scenario, list(scenario.variants),
+                                   list(SENSITIVITY_SCALES), log=log, client=client),
+                      SENSITIVITY, results, log)
+
+
+def tune_all(results: Path = RESULTS, workers: int | None = None, log=print) -> None:
+    """The PI tuning sweeps into `results/tuning/<sweep>/`; prints each one's choice."""
+    from .sweep import load_sweep, run_sweep
+
+    with dask_client(workers) as client:
+        for name in TUNING:
+            run_sweep(load_sweep(diagrams_dir() / "sweeps" / f"{name}.yaml"),
+                      results / "tuning" / name, client)
+            log(f"{name}: {tuned_gains(results, name)}")
+
+
+def tuned_gains(results: Path, name: str) -> dict | None:
+    """The tuning sweep's choice: the parameters of its valid run (no contact-loss phase,
+    inside the envelope) with the lowest force RMS error; None if no run is valid."""
+    from .sweep import SweepResult, best_points
+
+    frame = SweepResult.load(results / "tuning" / name)
+    best = best_points(frame, TUNING_METRIC, valid_only=True)
+    if best.empty:
+        return None
+    row = best.iloc[0]
+    return {p: float(row[p]) for p in _tuning_parameters(results, name)}
+
+
+def _tuning_parameters(results: Path, name: str) -> list[str]:
+    return json.loads((results / "tuning" / name / "sweep.json").read_text())["parameters"]
+
+
+def scenario_gains(name: str, results: Path = RESULTS) -> dict:
+    """The tuned parameters as the scenario file's variant holds them now."""
+    from .overrides import get_field
+
+    scenario_name, variant = TUNING[name]
+    scenario = variant_scenario(load_scenario(diagrams_dir() / f"{scenario_name}.yaml"),
+                                variant)
+    return {p: float(get_field(scenario, p)) for p in _tuning_parameters(results, name)}
 
 
 def _load(results: Path, name: str) -> dict:
@@ -85,6 +151,8 @@ def _namespace(value):
     """Nested JSON objects as attribute namespaces, for the criteria's expressions."""
     if isinstance(value, dict):
         return SimpleNamespace(**{k: _namespace(v) for k, v in value.items()})
+    if isinstance(value, list):
+        return [_namespace(v) for v in value]
     return value
 
 
@@ -93,9 +161,12 @@ def stored_tables(results: Path = RESULTS) -> dict[str, SimpleNamespace]:
     return {alias: _namespace(_load(results, name)) for alias, name in TABLES.items()}
 
 
+CRITERION_BUILTINS = {"__builtins__": {}, "abs": abs, "min": min}
+
+
 def evaluate(criterion: str, tables: dict) -> bool:
     """One written criterion (a Python comparison over the stored tables) evaluated."""
-    return bool(eval(criterion, {"__builtins__": {}, "abs": abs}, tables))  # noqa: S307
+    return bool(eval(criterion, CRITERION_BUILTINS, tables))  # noqa: S307
 
 
 @dc.dataclass
@@ -118,13 +189,37 @@ def _rms(t, variant):
     return f"{getattr(t, variant).force_rms_error_N:.3f} N"
 
 
+def _conventional_forms(table) -> list[str]:
+    """The forms of the baseline that a table holds."""
+    return [n for n in ("conventional", "conventional_damped", "conventional_pi")
+            if hasattr(table, n)]
+
+
+def _best_conventional(alias: str, table) -> str:
+    """The criterion's expression of the best form of the baseline: the fair comparison."""
+    forms = _conventional_forms(table)
+    return "min(" + ", ".join(f"{alias}.{n}.force_rms_error_N" for n in forms) + ")"
+
+
+def _forms_text(table) -> str:
+    return ", ".join(f"{n} {_rms(table, n)}" for n in _conventional_forms(table))
+
+
+def _onset_text(o) -> str:
+    if o is None:
+        return "none on the grid"
+    return (f"scale {o.speed_scale:.2f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} rad/s, TCP "
+            f"{o.tcp_speed_m_s:.3f} m/s, {o.tcp_angular_speed_rad_s:.2f} rad/s")
+
+
 def claims(t: dict) -> list[Claim]:
     """The seed's Section IV claims with criteria from the seed's own numbers."""
-    sim1, exp1, exp2, exp3, exp4, limit = (t["sim1"], t["exp1"], t["exp2"], t["exp3"],
+    sim1, exp1, exp2, exp3, exp4, speed = (t["sim1"], t["exp1"], t["exp2"], t["exp3"],
                                            t["exp4"], t["exp3_speed"])
     compare_cmd = "`hfic compare diagrams/{}.yaml`".format
     c3, h3 = exp3.conventional, exp3.hybrid
-    cl, hl = limit.conventional, limit.hybrid
+    cs, hs = speed.curves.conventional, speed.curves.hybrid
+    ratio = getattr(speed, "ratio", None)
     return [
         Claim("Sim. 1 (Fig. 3): the hybrid law tracks the force with (theoretically) zero "
               "error; dropping qdot in the last term of (19) degrades it",
@@ -132,9 +227,8 @@ def claims(t: dict) -> list[Claim]:
                "sim1.hybrid_no_velocity_term.force_rms_error_N "
                ">= 10 * sim1.hybrid.force_rms_error_N"],
               f"force RMS error: hybrid {_rms(sim1, 'hybrid')}, qdot = 0 ablation "
-              f"{_rms(sim1, 'hybrid_no_velocity_term')}, conventional "
-              f"{_rms(sim1, 'conventional')}; peak TCP speed "
-              f"{sim1.hybrid.peak_tcp_speed_m_s:.2f} m/s",
+              f"{_rms(sim1, 'hybrid_no_velocity_term')}; baseline {_forms_text(sim1)}; peak "
+              f"TCP speed {sim1.hybrid.peak_tcp_speed_m_s:.2f} m/s",
               compare_cmd("sim1_circle_flat")),
         Claim("Sim. 1, decoupling (Section III): the force subspace is dynamically decoupled "
               "from the motion subspace, so the force tracking does not depend on the "
@@ -150,10 +244,11 @@ def claims(t: dict) -> list[Claim]:
         Claim("Exp. 1 (Fig. 4): figure-eight at ~0.55 m/s on the flat surface; the hybrid "
               "force tracking is superior to the conventional one",
               ["abs(exp1.hybrid.peak_tcp_speed_m_s - 0.55) <= 0.1 * 0.55",
-               "exp1.hybrid.force_rms_error_N <= 0.5 * exp1.conventional.force_rms_error_N",
-               "exp1.hybrid.within_envelope", "exp1.conventional.within_envelope"],
+               f"exp1.hybrid.force_rms_error_N <= 0.5 * {_best_conventional('exp1', exp1)}",
+               "exp1.hybrid.within_envelope"]
+              + [f"exp1.{n}.within_envelope" for n in _conventional_forms(exp1)],
               f"peak TCP speed {exp1.hybrid.peak_tcp_speed_m_s:.2f} m/s; force RMS error "
-              f"hybrid {_rms(exp1, 'hybrid')}, conventional {_rms(exp1, 'conventional')}",
+              f"hybrid {_rms(exp1, 'hybrid')}; baseline {_forms_text(exp1)}",
               compare_cmd("exp1_figure_eight_flat")),
         Claim("Exp. 2 (Fig. 5): force-feedback gains reduce the conventional error; the "
               "hybrid error is lower than the conventional one with and without them",
@@ -162,69 +257,126 @@ def claims(t: dict) -> list[Claim]:
                "exp2.hybrid_pi.force_rms_error_N < exp2.conventional_pi.force_rms_error_N",
                "abs(exp2.hybrid_pi.force_rms_error_N - exp2.hybrid.force_rms_error_N) "
                "<= 0.2 * exp2.hybrid.force_rms_error_N"],
-              f"force RMS error: conventional {_rms(exp2, 'conventional')} -> with PI "
-              f"{_rms(exp2, 'conventional_pi')}; hybrid {_rms(exp2, 'hybrid')} -> with PI "
-              f"{_rms(exp2, 'hybrid_pi')}. The PI gains of both are the scenario file's, "
-              f"not yet tuned by a recorded sweep",
+              f"force RMS error: hybrid {_rms(exp2, 'hybrid')}, with its PI (20) "
+              f"{_rms(exp2, 'hybrid_pi')}; baseline {_forms_text(exp2)} (both PIs tuned by "
+              f"the same sweep grid, section Tuning)",
               compare_cmd("exp2_arc_flat")),
         Claim("Exp. 3 (Fig. 6-8): on the cylinder the conventional controller loses contact "
               "repeatedly in the fast phases (lift-off and impacts), the hybrid one does not",
               ["exp3.conventional.lift_off_count >= 2", "exp3.hybrid.contact_loss_count == 0",
                "exp3.hybrid.lift_off_count == 0"],
-              f"conventional: {c3.contact_loss_count} contact-loss phases, "
+              f"conventional (literal eq. (5)): {c3.contact_loss_count} contact-loss phases, "
               f"{c3.lift_off_count} visible lift-offs, min force {c3.min_force_N:.2f} N, max "
               f"pad gap {1e3 * c3.max_lift_off_m:.2f} mm; hybrid: {h3.contact_loss_count} "
               f"phases, min force {h3.min_force_N:.2f} N; force RMS error hybrid "
-              f"{_rms(exp3, 'hybrid')}, conventional {_rms(exp3, 'conventional')}, "
-              f"conventional with its normal direction damped "
-              f"{_rms(exp3, 'conventional_damped')}; peak ||qdot|| "
+              f"{_rms(exp3, 'hybrid')}, baseline {_forms_text(exp3)}; peak ||qdot|| "
               f"{h3.peak_joint_speed_norm_rad_s:.2f} rad/s",
               compare_cmd("exp3_cylinder_fast"),
               why_not=f"the conventional controller's force falls to {c3.min_force_N:.2f} N "
               f"at worst and its pad rises at most {1e3 * c3.max_lift_off_m:.2f} mm off the "
               f"surface ({c3.lift_off_count} visible lift-offs): at these joint speeds the "
               f"coupling that the conventional law neglects does not overcome F_des on "
-              f"this setup"),
+              f"this setup (section What it takes to lose contact)"),
         Claim("Exp. 3 (Fig. 8): the conventional controller loses contact from ~0.8 rad/s "
               "joint-velocity norm (TCP 0.05 m/s, 0.8 rad/s); the hybrid one reaches "
               "~2.9 rad/s near saturation",
-              ["exp3_speed.conventional.limited_by == 'contact loss'",
-               "exp3_speed.conventional.peak_joint_speed_norm_rad_s <= 1.5",
-               "exp3_speed.hybrid.limited_by == 'actuator limit'",
-               "abs(exp3_speed.hybrid.peak_joint_speed_norm_rad_s - 2.9) <= 0.25 * 2.9",
-               "exp3_speed.hybrid.peak_joint_speed_norm_rad_s "
-               ">= 2 * exp3_speed.conventional.peak_joint_speed_norm_rad_s"],
-              f"speed-limit search: conventional up to ||qdot|| "
-              f"{cl.peak_joint_speed_norm_rad_s:.2f} rad/s (TCP {cl.peak_tcp_speed_m_s:.3f} "
-              f"m/s, {cl.peak_tcp_angular_speed_rad_s:.2f} rad/s; {cl.limited_by}); hybrid "
-              f"up to ||qdot|| {hl.peak_joint_speed_norm_rad_s:.2f} rad/s (TCP "
-              f"{hl.peak_tcp_speed_m_s:.3f} m/s, {hl.peak_tcp_angular_speed_rad_s:.2f} "
-              f"rad/s; {hl.limited_by})",
-              f"`hfic speed-limit diagrams/{SPEED_LIMIT}.yaml --low {SPEED_RANGE[0]} --high "
-              f"{SPEED_RANGE[1]} --iterations {SPEED_RANGE[2]} --variants "
-              f"{','.join(SPEED_LIMIT_VARIANTS)}`",
-              why_not=(f"the conventional controller loses contact only at ||qdot|| "
-                       f"{cl.peak_joint_speed_norm_rad_s:.2f} rad/s"
-                       if cl.limited_by == "contact loss" else
-                       f"the conventional controller keeps contact up to ||qdot|| "
-                       f"{cl.peak_joint_speed_norm_rad_s:.2f} rad/s, where the search ended "
-                       f"({cl.limited_by})")
-              + f"; the ratio of the joint speeds reached is "
-              f"{hl.peak_joint_speed_norm_rad_s / cl.peak_joint_speed_norm_rad_s:.2f}, not "
-              f"the seed's ~3.6"),
+              ["exp3_speed.curves.conventional.loss_onset is not None and "
+               "exp3_speed.curves.conventional.loss_onset.joint_speed_norm_rad_s <= 1.5",
+               "exp3_speed.curves.hybrid.loss_onset is None",
+               "exp3_speed.curves.hybrid.kept_up_to is not None and "
+               "abs(exp3_speed.curves.hybrid.kept_up_to.joint_speed_norm_rad_s - 2.9) "
+               "<= 0.25 * 2.9",
+               "exp3_speed.ratio.value is not None and exp3_speed.ratio.value >= 2"],
+              f"speed curves: conventional contact-loss onset {_onset_text(cs.loss_onset)}, "
+              f"actuator-limit onset {_onset_text(cs.actuator_onset)}; hybrid contact-loss "
+              f"onset {_onset_text(hs.loss_onset)}, contact kept up to "
+              f"{_onset_text(hs.kept_up_to)}; joint-speed ratio: "
+              + (ratio.text if ratio else "n/a"),
+              f"`hfic speed-limit diagrams/{SPEED}.yaml --variants {','.join(SPEED_VARIANTS)} "
+              f"--scales {','.join(f'{x:g}' for x in SPEED_SCALES)}`",
+              why_not=("the conventional controller " + (
+                  f"loses contact first at ||qdot|| "
+                  f"{cs.loss_onset.joint_speed_norm_rad_s:.2f} rad/s"
+                  if cs.loss_onset else
+                  "never loses contact inside the robot's envelope on the grid (its "
+                  "actuator-limit onset: " + _onset_text(cs.actuator_onset) + ")")
+                  + f", against the seed's {SEED_LOSS_ONSET} rad/s")),
         Claim("Exp. 4 (Fig. 9-10): a desired force varied between 5 and 10 N is tracked on "
               "the curved surface along a complex path",
               ["exp4.hybrid.desired_force_min_N <= 5.0",
                "exp4.hybrid.desired_force_max_N >= 10.0",
                "exp4.hybrid.force_rms_error_N <= 0.05 * exp4.hybrid.desired_force_mean_N",
-               "exp4.hybrid.force_rms_error_N <= 0.5 * exp4.conventional.force_rms_error_N"],
+               f"exp4.hybrid.force_rms_error_N <= 0.5 * {_best_conventional('exp4', exp4)}"],
               f"F_des {exp4.hybrid.desired_force_min_N:.1f} ... "
               f"{exp4.hybrid.desired_force_max_N:.1f} N (mean "
               f"{exp4.hybrid.desired_force_mean_N:.2f} N); force RMS error hybrid "
-              f"{_rms(exp4, 'hybrid')} (max {exp4.hybrid.force_max_error_N:.2f} N), "
-              f"conventional {_rms(exp4, 'conventional')}; observer as the only force source",
+              f"{_rms(exp4, 'hybrid')} (max {exp4.hybrid.force_max_error_N:.2f} N); baseline "
+              f"{_forms_text(exp4)}; observer as the only force source",
               compare_cmd("exp4_cylinder_variable_force")),
     ]
+
+
+def _sensitivity_section(tables: dict) -> list[str]:
+    """The conventional onsets per factor, and what of the seed's ratio they reproduce."""
+    sens, speed = tables["sensitivity"], tables["exp3_speed"]
+    rows = ["| factor (variant of `diagrams/exp3_sensitivity.yaml`) | contact-loss onset | "
+            "actuator-limit onset | contact kept up to |", "|---|---|---|---|"]
+    onsets = {}
+    for name, curve in vars(sens.curves).items():
+        rows.append(f"| {name} | {_onset_text(curve.loss_onset)} | "
+                    f"{_onset_text(curve.actuator_onset)} | {_onset_text(curve.kept_up_to)} |"
+                    .replace("||qdot||", "\\|\\|qdot\\|\\|"))
+        if curve.loss_onset is not None:
+            onsets[name] = curve.loss_onset.joint_speed_norm_rad_s
+    hybrid_top = speed.curves.hybrid.kept_up_to
+    if onsets:
+        lowest = min(onsets, key=onsets.get)
+        found = (f"Inside the robot's envelope the conventional controller loses contact in "
+                 f"{len(onsets)} of {len(vars(sens.curves))} setups; the lowest onset is "
+                 f"{onsets[lowest]:.2f} rad/s ({lowest}), against the seed's "
+                 f"{SEED_LOSS_ONSET} rad/s.")
+        if hybrid_top is not None:
+            found += (f" With the hybrid controller keeping contact up to "
+                      f"{hybrid_top.joint_speed_norm_rad_s:.2f} rad/s in Exp. 3, the ratio "
+                      f"would be at least "
+                      f"{hybrid_top.joint_speed_norm_rad_s / onsets[lowest]:.2f} (seed: "
+                      f"{SEED_HYBRID_TOP / SEED_LOSS_ONSET:.1f}).")
+    else:
+        found = (f"In none of the {len(vars(sens.curves))} setups does the conventional "
+                 f"controller lose contact inside the robot's envelope: each factor alone "
+                 f"leaves the onset above the joint speeds the arm can reach on this path, "
+                 f"so the seed's onset at {SEED_LOSS_ONSET} rad/s (and its "
+                 f"{SEED_HYBRID_TOP / SEED_LOSS_ONSET:.1f}x ratio) is not reproduced.")
+    return ["## What it takes to lose contact at 0.8 rad/s", "",
+            "Exp. 3's conventional controller (literal eq. (5)) with one factor of the setup "
+            "changed per row, each on the speed scales "
+            + ", ".join(f"{x:g}" for x in SENSITIVITY_SCALES)
+            + f" (`hfic speed-limit diagrams/{SENSITIVITY}.yaml --scales "
+            + ",".join(f"{x:g}" for x in SENSITIVITY_SCALES) + "`; figure "
+            f"`reproduction/{SENSITIVITY}_speed_curves.png`). An onset is the first scale "
+            "where it happens; a loss outside the robot's envelope does not count.", "",
+            *rows, "", found, ""]
+
+
+def _tuning_section(results: Path) -> list[str]:
+    lines = ["## Tuning of the force loops", "",
+             "Each PI is tuned by a recorded sweep over the same grid for both controllers "
+             "(the same tuning budget); the choice is the valid run (no contact-loss phase, "
+             "inside the envelope) with the lowest force RMS error "
+             "(`python -m hfic_drake.reproduction --tune`, tables in `reproduction/tuning/`).",
+             "", "| sweep | tunes | chosen | in the scenario file |", "|---|---|---|---|"]
+    for name, (scenario, variant) in TUNING.items():
+        if not (results / "tuning" / name / "sweep.json").is_file():
+            lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | not run "
+                         "yet | - |")
+            continue
+        chosen = tuned_gains(results, name)
+        held = scenario_gains(name, results)
+        text = ("no valid run" if chosen is None else
+                ", ".join(f"{p} = {v:g}" for p, v in chosen.items()))
+        lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | {text} | "
+                     f"{'yes' if chosen == held else '**no**: ' + str(held)} |")
+    return lines + [""]
 
 
 def render(results: Path = RESULTS) -> str:
@@ -242,13 +394,16 @@ def render(results: Path = RESULTS) -> str:
         f"Where our setup differs from the seed's, in every row: {DIFFERENCES}. "
         "Sim. 1 runs the ideal setting (ideal torques, true contact wrench, no delay); the "
         "experiments run the realistic robot (flexible-joint torque loop at 3 kHz, momentum "
-        "observer as the only force source, one tick of measurement delay).",
+        "observer as the only force source, one tick of measurement delay). The baseline runs "
+        "in up to three forms: `conventional` (literal eq. (5), no force feedback), "
+        "`conventional_damped` (its spring-free normal direction damped like a translational "
+        "one) and `conventional_pi` (eq. (6): damped, with a tuned force PI).",
         "",
         "A criterion is a comparison over the stored tables: `<table>.<variant>.<metric>`, "
         "the tables being " + ", ".join(f"`{a}` = `reproduction/{n}.json`"
                                         for a, n in TABLES.items())
         + ". A claim holds when all its criteria do. Definitions of the metrics (contact "
-        "loss, lift-off, envelope): README, section \"Summary keys\".",
+        "loss, lift-off, envelope): README, section \"Comparison keys\".",
         "",
         "| claim of the seed | criterion (all must hold) | what we measure | holds | command |",
         "|---|---|---|---|---|",
@@ -267,7 +422,14 @@ def render(results: Path = RESULTS) -> str:
                            + (f"; {claim.why_not}." if claim.why_not else "."))
     if reasons:
         lines += ["", "## Where a claim does not hold", ""] + reasons
-    lines += ["", "## Tables", ""]
+    curves = {n: SpeedCurve(n, c["scales"], c["metrics"]) for n, c in
+              _load(results, f"{SPEED}_speed_curves")["curves"].items()}
+    lines += ["", f"## Speed curves of {SPEED}", "",
+              f"Figure: `reproduction/{SPEED}_speed_curves.png`.", "", "```",
+              format_speed_curves(curves), "```", ""]
+    lines += _sensitivity_section(tables)
+    lines += _tuning_section(results)
+    lines += ["## Tables", ""]
     for name in EXPERIMENTS:
         lines += [f"### {name}", "", "```", format_comparison(_load(results, name)), "```", ""]
     return "\n".join(lines)
@@ -275,12 +437,17 @@ def render(results: Path = RESULTS) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tune", action="store_true", help="run the PI tuning sweeps (slow)")
     parser.add_argument("--run", action="store_true", help="simulate first (slow)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="Dask worker processes (default: the number of cores)")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if REPRODUCTION.md differs from the stored results")
     args = parser.parse_args(argv)
+    if args.tune:
+        tune_all(workers=args.workers)
     if args.run:
-        run_all()
+        run_all(workers=args.workers)
     text = render()
     if args.check:
         if DOCUMENT.read_text() != text + "\n":

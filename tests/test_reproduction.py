@@ -20,22 +20,42 @@ def _attributes(value):
     """JSON objects as attribute access, independently of the module under test."""
     if isinstance(value, dict):
         return type("Table", (), {k: _attributes(v) for k, v in value.items()})
+    if isinstance(value, list):
+        return [_attributes(v) for v in value]
     return value
+
+
+def _claim_rows(text: str) -> list[str]:
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if "criterion (all must hold)" in line) + 2
+    end = next(i for i in range(start, len(lines)) if not lines[i].startswith("| "))
+    return lines[start:end]
 
 
 def test_every_verdict_is_what_its_written_criterion_gives():
     tables = {alias: _attributes(json.loads(
         (reproduction.RESULTS / f"{name}.json").read_text()))
         for alias, name in reproduction.TABLES.items()}
-    rows = [line for line in reproduction.DOCUMENT.read_text().splitlines()
-            if line.startswith("| ") and "criterion (all must hold)" not in line]
+    rows = _claim_rows(reproduction.DOCUMENT.read_text())
     assert len(rows) == 7
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split(" | ")]
         criteria = re.findall(r"`([^`]+)`", cells[1])
         assert criteria, row
-        verdict = all(eval(c, {"__builtins__": {}, "abs": abs}, tables) for c in criteria)
+        verdict = all(eval(c, {"__builtins__": {}, "abs": abs, "min": min}, tables)
+                      for c in criteria)
         assert cells[3] == ("yes" if verdict else "**no**"), row
+
+
+def test_the_scenario_files_carry_the_gains_their_tuning_sweeps_chose():
+    for name, (scenario, variant) in reproduction.TUNING.items():
+        chosen = reproduction.tuned_gains(reproduction.RESULTS, name)
+        assert chosen is not None, f"{name}: no valid run"
+        assert reproduction.scenario_gains(name) == chosen, (scenario, variant)
+        text = (diagrams_dir() / f"{scenario}.yaml").read_text()
+        line = next(line for line in text.splitlines() if line.strip().startswith(variant))
+        comment = text.splitlines()[text.splitlines().index(line) - 1]
+        assert f"sweeps/{name}.yaml" in comment, f"{scenario}: {variant} names no sweep"
 
 
 def test_a_short_resimulation_matches_the_stored_result_bit_for_bit(tmp_path):
