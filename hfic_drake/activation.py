@@ -18,12 +18,19 @@ tau = (1 - alpha) tau_impedance + alpha tau_force.
     output_ports:
     - actuation
     - activation
+    - impedance_enabled
 
 - `measured_force` (1): F_Phi^ext [N], the measured constraint force.
 - `impedance_actuation` (7), `force_actuation` (7): the two controllers' torques [Nm].
 - `actuation` (7): the blended torque, with alpha of the last tick (computed from the
   inputs, no extra delay; constant between ticks like the controllers' torques).
 - `activation` (1): alpha in [0, 1].
+- `impedance_enabled` (1): 0 once the hand-over is complete (alpha = 1 with no transition
+  under way), else 1; it feeds the impedance controller's `enabled` input. That controller
+  ticks at the same instants and so reads the previous tick's value: on a fallback it
+  resumes at the tick after the switch, where alpha first drops below 1 (at the switching
+  tick itself alpha is still exactly 1 and its held torque has weight 0), so the blended
+  torque is the one an always-running impedance controller would give.
 """
 
 import dataclasses as dc
@@ -85,6 +92,9 @@ class ActivationBlender(LeafSystem):
         self.DeclareVectorOutputPort(
             "activation", BasicVector(1), self._calc_activation,
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+        self.DeclareVectorOutputPort(
+            "impedance_enabled", BasicVector(1), self._calc_impedance_enabled,
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
 
     def _alpha(self, context) -> float:
         """alpha of the last tick: the blended torque is held between ticks."""
@@ -103,3 +113,8 @@ class ActivationBlender(LeafSystem):
 
     def _calc_activation(self, context, output):
         output.SetAtIndex(0, self._alpha(context))
+
+    def _calc_impedance_enabled(self, context, output):
+        state = context.get_discrete_state(self._state).get_value()
+        handed_over = state[_ALPHA] == 1.0 and state[_TARGET] == 1.0
+        output.SetAtIndex(0, 0.0 if handed_over else 1.0)

@@ -3,13 +3,13 @@
 `add_arm` is shared by the simulated plant and by the controllers' own model plant, so both
 see the same kinematics and inertia. `RobotTerms` are the quantities of the seed's eq. (1)
 and the TCP kinematics at one state; `ArmDynamics.evaluate` computes them from a plant
-context (the controllers keep that context in a cache entry).
+context (`robot_model.RobotModel` keeps that context in a cache entry, once per tick for
+every system that needs the model).
 """
 
 import dataclasses as dc
 
 import numpy as np
-from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, JointActuatorIndex, SpatialInertia
@@ -74,18 +74,31 @@ def joint_limits(plant: MultibodyPlant) -> dict[str, np.ndarray]:
     )
 
 
+def reflected_inertia(plant: MultibodyPlant) -> np.ndarray:
+    """Per velocity, the reflected rotor inertia of its actuator (rotor inertia times gear
+    ratio squared) that the plant adds to the mass matrix diagonal [kg m^2]."""
+    inertia = np.zeros(plant.num_velocities())
+    for i in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(i)
+        inertia[actuator.joint().velocity_start()] = actuator.default_reflected_inertia()
+    return inertia
+
+
 @dc.dataclass
 class RobotTerms:
     """Rigid-body terms at (q, qdot), in the seed's notation of eq. (1):
-    M qdd + C qdot + g = tau + tau_ext.
+    M qdd + C qdot + g = tau + tau_ext, with the Christoffel C, so Mdot = C + C^T.
 
+    Only the products of C the laws need are kept: C qdot (Drake's bias term) here, and
+    C^T qdot = Mdot qdot - C qdot; `ArmDynamics.coriolis_product` gives C w for another w.
     The TCP twist is V = J qdot with V = [omega; v] (Drake's spatial velocity order) in the
     world frame, and dV/dt = J qdd + Jdot qdot."""
 
     q: np.ndarray
     qdot: np.ndarray
     M: np.ndarray  # (7, 7)
-    C: np.ndarray  # (7, 7) Coriolis matrix with Mdot = C + C^T (Christoffel symbols)
+    Mdot: np.ndarray  # (7, 7) dM/dt along qdot
+    C_qdot: np.ndarray  # (7,) C(q, qdot) qdot
     g: np.ndarray  # (7,) gravity torque, g = dV_g/dq
     p: np.ndarray  # (3,) TCP position in world
     R: np.ndarray  # (3, 3) TCP orientation in world
@@ -93,34 +106,44 @@ class RobotTerms:
     Jdot: np.ndarray  # (6, 7) its time derivative along qdot
 
     @property
-    def Mdot(self) -> np.ndarray:
-        return self.C + self.C.T
+    def CT_qdot(self) -> np.ndarray:
+        """C^T qdot = Mdot qdot - C qdot (the momentum observer's term)."""
+        return self.Mdot @ self.qdot - self.C_qdot
+
+
+# Displacement [rad] of the finite differences along qdot. The fourth-order stencil's
+# truncation (~ delta^4 |d^5 M| / 30) and rounding (~ eps / delta) both stay near 1e-11 for
+# joint speeds up to 4 rad/s (tests/test_robot_model.py checks 1e-9 against autodiff).
+_FD_DISPLACEMENT = 3e-4
+
+
+def _rate_along(f, h: float):
+    """df/dt from f(s) = quantity at q + s qdot: the fourth-order central difference
+    (8 (f(h) - f(-h)) - (f(2h) - f(-2h))) / (12 h)."""
+    return (8.0 * (f(h) - f(-h)) - (f(2.0 * h) - f(-2.0 * h))) / (12.0 * h)
 
 
 class ArmDynamics:
     """Evaluates RobotTerms on a plant of arm + tool (e.g. from `make_arm_model`).
 
     Contexts are passed in, never stored, so that clones of a diagram context stay
-    independent; `create_contexts` makes the pair a caller keeps (in a cache entry).
-    `tool_mass_scale` scales the tool's spatial inertia in those contexts (a model error)."""
+    independent; `create_context` makes the one a caller keeps (in a cache entry).
+    `tool_mass_scale` scales the tool's spatial inertia in that context (a model error)."""
 
     def __init__(self, plant: MultibodyPlant, tool_mass_scale: float = 1.0):
         self.plant = plant
         self._tool_mass_scale = tool_mass_scale
-        self.plant_ad = plant.ToAutoDiffXd()
         self._tcp = plant.GetFrameByName(TCP_FRAME)
-        self._tcp_ad = self.plant_ad.GetFrameByName(TCP_FRAME)
         self._world = plant.world_frame()
-        self._world_ad = self.plant_ad.world_frame()
 
-    def create_contexts(self):
-        context, context_ad = self.plant.CreateDefaultContext(), self.plant_ad.CreateDefaultContext()
-        if self._tool_mass_scale != 1.0:  # (the autodiff twin only serves kinematics)
+    def create_context(self):
+        context = self.plant.CreateDefaultContext()
+        if self._tool_mass_scale != 1.0:
             tool = self.plant.GetBodyByName(TOOL_BODY)
             M = tool.default_spatial_inertia()
             tool.SetSpatialInertiaInBodyFrame(context, SpatialInertia(
                 M.get_mass() * self._tool_mass_scale, M.get_com(), M.get_unit_inertia()))
-        return context, context_ad
+        return context
 
     def tcp_pose(self, context) -> RigidTransform:
         return self.plant.CalcRelativeTransform(context, self._world, self._tcp)
@@ -129,46 +152,41 @@ class ArmDynamics:
         return self.plant.CalcJacobianSpatialVelocity(
             context, JacobianWrtVariable.kV, self._tcp, np.zeros(3), self._world, self._world)
 
-    def coriolis_matrix(self, context, q, qdot) -> np.ndarray:
-        """C(q, qdot) from the bias term: C w = b(w, qdot) with the symmetric bilinear form
-        b of the Christoffel symbols, and b(u, w) = (bias(u + w) - bias(u - w)) / 4."""
+    def coriolis_product(self, context, qdot, w) -> np.ndarray:
+        """C(q, qdot) w at the positions of `context`, from two bias terms: the bias
+        C(q, v) v = b(v, v) is quadratic in v with the symmetric bilinear form b of the
+        Christoffel symbols, C(q, qdot) w = b(qdot, w), and
+        b(u, w) = (bias(u + w) - bias(u - w)) / 4. Leaves `context` at velocity qdot."""
         plant = self.plant
-        n = len(qdot)
-        C = np.empty((n, n))
-        for j in range(n):
-            e = np.zeros(n)
-            e[j] = 1.0
-            plant.SetVelocities(context, qdot + e)
-            plus = plant.CalcBiasTerm(context)
-            plant.SetVelocities(context, qdot - e)
-            C[:, j] = 0.25 * (plus - plant.CalcBiasTerm(context))
+        plant.SetVelocities(context, qdot + w)
+        plus = plant.CalcBiasTerm(context)
+        plant.SetVelocities(context, qdot - w)
+        minus = plant.CalcBiasTerm(context)
         plant.SetVelocities(context, qdot)
-        return C
+        return 0.25 * (plus - minus)
 
-    def jacobian_derivative(self, context_ad, q, qdot) -> np.ndarray:
-        """Jdot = dJ/dq . qdot, exactly, by forward-mode autodiff along qdot."""
-        q_ad = InitializeAutoDiff(q, qdot.reshape(-1, 1)).reshape(-1)
-        self.plant_ad.SetPositions(context_ad, q_ad)
-        J_ad = self.plant_ad.CalcJacobianSpatialVelocity(
-            context_ad, JacobianWrtVariable.kV, self._tcp_ad, np.zeros(3, dtype=AutoDiffXd) +
-            AutoDiffXd(0.0), self._world_ad, self._world_ad)
-        return ExtractGradient(J_ad.reshape(-1)).reshape(J_ad.shape)
+    def evaluate(self, context, q, qdot) -> RobotTerms:
+        """All terms at (q, qdot); `context` is left at (q, qdot).
 
-    def evaluate(self, context, context_ad, q, qdot) -> RobotTerms:
-        """All terms at (q, qdot); `context` is left at (q, qdot)."""
+        Mdot and Jdot are central differences along qdot (`_rate_along`): four mass
+        matrices and Jacobians instead of 14 bias terms and an autodiff Jacobian."""
         q = np.asarray(q, dtype=float)
         qdot = np.asarray(qdot, dtype=float)
         plant = self.plant
+        speed = np.abs(qdot).max()
+        Mdot, Jdot = np.zeros((NUM_JOINTS, NUM_JOINTS)), np.zeros((6, NUM_JOINTS))
+        if speed > 0.0:
+            def mass_and_jacobian(s):
+                plant.SetPositions(context, q + s * qdot)
+                return np.hstack([plant.CalcMassMatrix(context), self.tcp_jacobian(context).T])
+            rates = _rate_along(mass_and_jacobian, _FD_DISPLACEMENT / speed)
+            Mdot, Jdot = rates[:, :NUM_JOINTS], rates[:, NUM_JOINTS:].T
         plant.SetPositions(context, q)
         plant.SetVelocities(context, qdot)
         X = self.tcp_pose(context)
         return RobotTerms(
-            q=q, qdot=qdot,
-            M=plant.CalcMassMatrix(context),
-            C=self.coriolis_matrix(context, q, qdot),
+            q=q, qdot=qdot, M=plant.CalcMassMatrix(context), Mdot=Mdot,
+            C_qdot=plant.CalcBiasTerm(context),
             g=-plant.CalcGravityGeneralizedForces(context),
-            p=X.translation(), R=X.rotation().matrix(),
-            J=self.tcp_jacobian(context),
-            Jdot=self.jacobian_derivative(context_ad, q, qdot),
-        )
-
+            p=X.translation(), R=X.rotation().matrix(), J=self.tcp_jacobian(context),
+            Jdot=Jdot)

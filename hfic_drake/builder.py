@@ -26,7 +26,7 @@ from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, M
 
 from . import scenario as sc
 from .arm import (NUM_JOINTS, TCP_FRAME, TOOL_BODY, ArmDynamics, ArmHandles, add_arm,
-                  joint_limits, make_arm_model)
+                  joint_limits, make_arm_model, reflected_inertia)
 from .control_laws import ImpedanceSettings, stiffness_matrix
 from .controllers import (CartesianImpedanceController, ConventionalController,
                           ForceLoopGains, GravityCompensationController,
@@ -37,6 +37,7 @@ from .kinematics import UnreachableError, solve_tcp_pose
 from .resources import make_parser
 from .ft_sensor import WristForceTorqueSensor
 from .observer import MomentumObserver as MomentumObserverSystem
+from .robot_model import RobotModel
 from .sensors import ContactWrenchSensor, SampledSensor
 from .torque_loop import make_torque_loop
 from .surfaces import Surface, surface_from_shape
@@ -105,20 +106,16 @@ def _impedance_settings(gains: sc.ImpedanceGains, q0: np.ndarray) -> ImpedanceSe
         nullspace_damping=gains.nullspace_damping)
 
 
-def _make_controller(c, scenario: sc.Scenario, dynamics, surface, q0):
+def _make_controller(c, scenario: sc.Scenario, dynamics, settings: ImpedanceSettings):
     """The LeafSystem of controller spec `c` (one of scenario.Controller)."""
-    settings = _impedance_settings(scenario.impedance, q0)
-    common = dict(dynamics=dynamics, surface=surface, settings=settings,
-                  period=1.0 / scenario.controller_rate,
-                  max_condition=scenario.max_jbar_condition,
-                  stop_on_singularity=scenario.stop_on_singularity)
+    common = dict(settings=settings, period=1.0 / scenario.controller_rate)
     if isinstance(c, sc.GravityCompensation):
         return GravityCompensationController(**common)
     if isinstance(c, sc.CartesianImpedance):
         return CartesianImpedanceController(normal_stiffness=c.normal_stiffness, **common)
     if isinstance(c, sc.HybridForceImpedance):
         return HybridForceImpedanceController(
-            velocity_coupling=c.velocity_coupling,
+            dynamics, velocity_coupling=c.velocity_coupling,
             external_force_coupling=c.external_force_coupling, **common)
     if isinstance(c, sc.Conventional):
         return ConventionalController(
@@ -197,7 +194,7 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
                  surface=surface_from_shape(inspector.GetShape(surface_geometry), X_WG))
 
 
-def _add_force_source(builder, scenario, scene, ground_truth, measured_state, saturation,
+def _add_force_source(builder, scenario, scene, ground_truth, robot_model, saturation,
                       flexible: bool, g0):
     """The wrench the controllers see (`sensing.force_source`); returns its output port."""
     source = scenario.sensing.force_source
@@ -218,16 +215,14 @@ def _add_force_source(builder, scenario, scene, ground_truth, measured_state, sa
                             plant.get_body_spatial_accelerations_output_port())]:
             builder.Connect(port, ft.GetInputPort(name))
         return ft.GetOutputPort("wrench")
-    # The observer is the controller's software: it uses the controller's (possibly wrong)
+    # The observer is the controller's software: it reads the controller's (possibly wrong)
     # model of the links; with flexible joints the links carry no motor inertia and the
     # measured link torque is the plant's net actuation, averaged over the step.
-    robot = scenario.robot
-    model, _ = make_arm_model(robot.arm_model, robot.tool_model,
-                              0.0 if flexible else robot.motor_inertia_scale)
     observer = builder.AddNamedSystem("momentum_observer", MomentumObserverSystem(
-        ArmDynamics(model, scenario.controller_model.tool_mass_scale), period, source.gain,
-        include_coriolis=source.include_coriolis,
-        torque_sampling="trapezoid" if flexible else "zoh"))
+        period, source.gain, include_coriolis=source.include_coriolis,
+        torque_sampling="trapezoid" if flexible else "zoh",
+        rotor_inertia=(reflected_inertia(robot_model.dynamics.plant) if flexible
+                       else None)))
     torque = (plant.get_net_actuation_output_port(arm) if flexible
               else saturation.get_output_port())
     if sensing.measurement_delay:
@@ -236,7 +231,8 @@ def _add_force_source(builder, scenario, scene, ground_truth, measured_state, sa
             initial=g0))
         builder.Connect(torque, torque_sensor.get_input_port())
         torque = torque_sensor.get_output_port()
-    builder.Connect(measured_state, observer.GetInputPort("estimated_state"))
+    builder.Connect(robot_model.GetOutputPort("robot_terms"),
+                    observer.GetInputPort("robot_terms"))
     builder.Connect(torque, observer.GetInputPort("measured_torque"))
     return observer.GetOutputPort("external_wrench")
 
@@ -275,12 +271,20 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
             initial=np.concatenate([q0, np.zeros(NUM_JOINTS)])))
         builder.Connect(state, sampler.get_input_port())
         measured_state = sampler.get_output_port()
+    # One evaluation of the controllers' model per tick, read by every controller and the
+    # observer.
+    settings = _impedance_settings(scenario.impedance, q0)
+    robot_model = builder.AddNamedSystem("robot_model", RobotModel(
+        dynamics, surface, settings.nullspace_joint,
+        max_condition=scenario.max_jbar_condition,
+        stop_on_singularity=scenario.stop_on_singularity))
+    builder.Connect(measured_state, robot_model.GetInputPort("estimated_state"))
     controllers = []
 
     def add_controller(name, spec):
-        system = builder.AddNamedSystem(
-            name, _make_controller(spec, scenario, dynamics, surface, q0))
-        builder.Connect(measured_state, system.GetInputPort("estimated_state"))
+        system = builder.AddNamedSystem(name, _make_controller(spec, scenario, dynamics, settings))
+        for port in ("robot_terms", "task_space"):
+            builder.Connect(robot_model.GetOutputPort(port), system.GetInputPort(port))
         builder.Connect(motion.get_output_port(), system.GetInputPort("desired_motion"))
         builder.Connect(force.get_output_port(), system.GetInputPort("desired_force"))
         controllers.append(system)
@@ -323,6 +327,9 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
             builder.Connect(approach.GetOutputPort("actuation"),
                             blender.GetInputPort("impedance_actuation"))
             builder.Connect(command, blender.GetInputPort("force_actuation"))
+            # After the hand-over the approach's controller idles (and resumes on a fallback).
+            builder.Connect(blender.GetOutputPort("impedance_enabled"),
+                            approach.GetInputPort("enabled"))
             command = blender.GetOutputPort("actuation")
             activation = blender.GetOutputPort("activation")
         else:
@@ -349,7 +356,7 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
         applied = loop.GetOutputPort("link_torque")
     builder.Connect(applied, plant.get_actuation_input_port(handles.arm))
 
-    wrench = _add_force_source(builder, scenario, scene, sensor, measured_state, saturation,
+    wrench = _add_force_source(builder, scenario, scene, sensor, robot_model, saturation,
                                flexible, g0)
     for system in controllers:
         builder.Connect(wrench, system.GetInputPort("measured_wrench"))

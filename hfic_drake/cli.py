@@ -17,7 +17,7 @@ from pathlib import Path
 
 from .metrics import summary
 from .resources import diagrams_dir
-from .controllers import SingularityError
+from .robot_model import SingularityError
 from .scenario import ScenarioError, load_scenario
 
 DEFAULT_SCENARIO = diagrams_dir() / "approach_flat.yaml"

@@ -15,7 +15,7 @@ import dataclasses as dc
 import numpy as np
 
 from .arm import RobotTerms
-from .task_space import I_PHI, I_V, NUM_TASK, X_ROWS, TaskSpace
+from .task_space import I_PHI, I_V, NUM_TASK, X_ROWS, TaskSpace, coriolis_x
 
 
 @dc.dataclass
@@ -119,9 +119,10 @@ def task_torque(g: np.ndarray, J_bar: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 # --- Seed eq. (14)-(19): the hybrid force-impedance law. ---------------------------------------
 
-def motion_force(M_x, C_x, K_x, D_x, xdd_des, xd_des, x_err, xd_err) -> np.ndarray:
-    """Eq. (16): F_x^ctrl = M_x xdd_des + C_x xd_des - K_x x_err - D_x xd_err."""
-    return M_x @ xdd_des + C_x @ xd_des - K_x @ x_err - D_x @ xd_err
+def motion_force(M_x, Cx_xd_des, K_x, D_x, xdd_des, x_err, xd_err) -> np.ndarray:
+    """Eq. (16): F_x^ctrl = M_x xdd_des + C_x xd_des - K_x x_err - D_x xd_err, with the
+    product `Cx_xd_des` = C_x xd_des (task_space.coriolis_x)."""
+    return M_x @ xdd_des + Cx_xd_des - K_x @ x_err - D_x @ xd_err
 
 
 def nullspace_force(q_v: float, q_v_des: float, v: float, k: float, d: float) -> float:
@@ -135,7 +136,7 @@ def predicted_constraint_force(terms: RobotTerms, ts: TaskSpace, tau: np.ndarray
     the external forces F_ext = (., F_x^ext, F_v^ext) in the free directions."""
     J_Phi, Lam = ts.J_Phi, ts.Lambda_Phi
     free = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T @ F_ext[I_V:I_V + 1]
-    value = (Lam * J_Phi @ ts.M_inv @ (tau - terms.g - terms.C @ terms.qdot)
+    value = (Lam * J_Phi @ ts.M_inv @ (tau - terms.g - terms.C_qdot)
              + Lam * ts.Jdot_Phi @ terms.qdot
              - Lam * J_Phi @ ts.M_inv @ free)
     return value.item()
@@ -155,7 +156,7 @@ def hybrid_constraint_force(terms: RobotTerms, ts: TaskSpace, F_des: float, F_x:
         coupling_ext = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T[:, 0] * F_ext[I_V]
         value += Lam * (J_Phi @ M_inv @ coupling_ext).item()
     if velocity_coupling:
-        value += Lam * ((J_Phi @ M_inv @ terms.C - ts.Jdot_Phi) @ terms.qdot).item()
+        value += Lam * (J_Phi @ M_inv @ terms.C_qdot - ts.Jdot_Phi @ terms.qdot).item()
     return value
 
 
@@ -199,14 +200,14 @@ def nullspace_term(terms: RobotTerms, ts: TaskSpace, s: ImpedanceSettings) -> fl
 
 
 def hybrid_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion, F_des: float,
-                  F_ext: np.ndarray, F_pi: float, s: ImpedanceSettings,
+                  F_ext: np.ndarray, F_pi: float, s: ImpedanceSettings, coriolis,
                   velocity_coupling: bool = True, external_force_coupling: bool = True):
     """Eq. (15) with (16), footnote 5 and (19) (+ (20) through F_pi); returns
-    (tau, F_ctrl) with F_ctrl = (F_Phi, F_x, F_v)^ctrl."""
+    (tau, F_ctrl) with F_ctrl = (F_Phi, F_x, F_v)^ctrl. `coriolis(w)` = C(q, qdot) w."""
     e = task_errors(terms, ts, desired)
     D_x = modal_damping(ts.M_x, s.K_x, s.damping_ratio)
-    F_x = motion_force(ts.M_x, ts.C_x, s.K_x, D_x, e.yddot_des[1:], e.ydot_des[1:],
-                       e.y_err[1:], e.ydot_err[1:])
+    F_x = motion_force(ts.M_x, coriolis_x(ts, terms.M, e.ydot_des[1:], coriolis), s.K_x, D_x,
+                       e.yddot_des[1:], e.y_err[1:], e.ydot_err[1:])
     F_v = nullspace_term(terms, ts, s)
     F_Phi = hybrid_constraint_force(terms, ts, F_des, F_x, F_v, F_ext, velocity_coupling,
                                     external_force_coupling) + F_pi

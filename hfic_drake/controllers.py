@@ -2,9 +2,8 @@
 
 All four share one structure (`TaskSpaceController`): a discrete update at the controller
 rate computes the joint torque from the sampled inputs and stores it as discrete state, which
-the `actuation` output holds between ticks (a zero-order hold). The controller's own model of
-the arm (a MultibodyPlant context and its autodiff twin) lives in a cache entry that depends
-only on `estimated_state`, so cloned contexts (parameter sweeps) never share it.
+the `actuation` output holds between ticks (a zero-order hold). The model terms and the task
+space arrive from a `robot_model.RobotModel`, evaluated once per tick for every reader.
 
 Common ports:
 
@@ -12,10 +11,12 @@ Common ports:
 
     name: TaskSpaceController
     input_ports:
-    - estimated_state
+    - robot_terms
+    - task_space
     - desired_motion
     - desired_force
     - measured_wrench
+    - enabled (optional)
     - force_feedback (HybridForceImpedanceController only)
     - activation (ConventionalController only)
     output_ports:
@@ -23,10 +24,14 @@ Common ports:
     - diagnostics
     - external_task_force
 
-- `estimated_state` (14): [q; qdot] of the arm.
+- `robot_terms`, `task_space` (abstract): `RobotModel`'s outputs at the estimated state.
 - `desired_motion` (24): `DesiredMotion.to_vector()` of the desired TCP motion.
 - `desired_force` (1): F^des(t) [N], pushed into the surface.
 - `measured_wrench` (6): [m; f] exerted on the tool at the TCP by the environment, world frame.
+- `enabled` (1), optional: while 0 the controller skips its ticks and holds its last torque
+  (the activation blender, once it has handed over to the force controller, switches the
+  approach's controller off; it switches it on a tick before the torque counts again).
+  Unconnected: always enabled.
 - `force_feedback` (1): the PI term F_PI of eq. (20), added to F_Phi^ctrl.
 - `activation` (1): alpha of the activation blending, for the conditional integration of
   the conventional force loop.
@@ -46,53 +51,31 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from . import control_laws as law
 from .arm import NUM_JOINTS, ArmDynamics, RobotTerms
 from .control_laws import DesiredMotion, ImpedanceSettings
-from .surfaces import Surface
-from .task_space import TaskSpace, compute_task_space, external_task_forces
+from .robot_model import abstract_model_value
+from .task_space import TaskSpace, external_task_forces
 
 DIAGNOSTICS = ("jbar_condition", "F_Phi_ctrl", "F_Phi_predicted", "phi")
 
 
-class SingularityError(RuntimeError):
-    """J_bar became too ill-conditioned and the scenario asked to stop."""
-
-
-@dc.dataclass
-class _ModelScratch:
-    """The controller's model contexts and the terms computed from them at one state."""
-
-    context: object
-    context_ad: object
-    terms: RobotTerms = None
-    task_space: TaskSpace = None
-
-
 class TaskSpaceController(LeafSystem):
-    """Base of the controllers: ports, the model cache and the periodic update.
+    """Base of the controllers: ports and the periodic update.
 
     Subclasses implement `_control(context, discrete_state, terms, ts, desired, F_des,
-    F_ext)` returning
-    (tau, F_ctrl) and may declare more state."""
+    F_ext)` returning (tau, F_ctrl) and may declare more state."""
 
-    def __init__(self, dynamics: ArmDynamics, surface: Surface, settings: ImpedanceSettings,
-                 period: float, max_condition: float = 1e4, stop_on_singularity: bool = False):
+    def __init__(self, settings: ImpedanceSettings, period: float):
         super().__init__()
-        self._dynamics = dynamics
-        self._surface = surface
         self._settings = settings
         self._period = period
-        self._max_condition = max_condition
-        self._stop_on_singularity = stop_on_singularity
         n = NUM_JOINTS
-        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._terms_port = self.DeclareAbstractInputPort(
+            "robot_terms", abstract_model_value(RobotTerms))
+        self._task_space_port = self.DeclareAbstractInputPort(
+            "task_space", abstract_model_value(TaskSpace))
         self._motion_port = self.DeclareVectorInputPort("desired_motion", DesiredMotion.SIZE)
         self._force_port = self.DeclareVectorInputPort("desired_force", 1)
         self._wrench_port = self.DeclareVectorInputPort("measured_wrench", 6)
-
-        self._model_cache = self.DeclareCacheEntry(
-            description="controller model at the estimated state",
-            value_producer=ValueProducer(allocate=self._allocate_scratch,
-                                         calc=self._calc_scratch),
-            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
+        self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
 
         self._tau_index = self.DeclareDiscreteState(n)
         self._diag_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
@@ -104,49 +87,27 @@ class TaskSpaceController(LeafSystem):
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
         self.DeclareVectorOutputPort(
             "external_task_force", BasicVector(n), self._calc_external_task_force,
-            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index()),
+            prerequisites_of_calc={self.input_port_ticket(self._terms_port.get_index()),
+                                   self.input_port_ticket(self._task_space_port.get_index()),
                                    self.input_port_ticket(self._wrench_port.get_index())})
-
-    # --- The model cache. ----------------------------------------------------------------------
-
-    def _allocate_scratch(self):
-        return AbstractValue.Make(_ModelScratch(*self._dynamics.create_contexts()))
-
-    def _calc_scratch(self, context, abstract_value):
-        scratch = abstract_value.get_mutable_value()
-        x = self._state_port.Eval(context)
-        n = NUM_JOINTS
-        if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
-        scratch.terms = self._dynamics.evaluate(scratch.context, scratch.context_ad, x[:n],
-                                                x[n:])
-        scratch.task_space = compute_task_space(
-            scratch.terms, self._surface, self._settings.nullspace_joint, self._max_condition)
-
-    def model(self, context) -> _ModelScratch:
-        """The terms and task space at the current `estimated_state`."""
-        return self._model_cache.Eval(context)
 
     # --- Ports. --------------------------------------------------------------------------------
 
-    def _external_forces(self, context, scratch: _ModelScratch) -> np.ndarray:
+    def _external_forces(self, context, terms: RobotTerms, ts: TaskSpace) -> np.ndarray:
         wrench = self._wrench_port.Eval(context)
-        return external_task_forces(scratch.task_space, scratch.terms.J.T @ wrench)
+        return external_task_forces(ts, terms.J.T @ wrench)
 
     def _calc_external_task_force(self, context, output):
-        output.SetFromVector(self._external_forces(context, self.model(context)))
+        output.SetFromVector(self._external_forces(
+            context, self._terms_port.Eval(context), self._task_space_port.Eval(context)))
 
     def _update(self, context, discrete_state):
-        scratch = self.model(context)
-        terms, ts = scratch.terms, scratch.task_space
-        if ts.condition > self._max_condition and self._stop_on_singularity:
-            raise SingularityError(
-                f"{self.get_name()}: cond(J_bar) = {ts.condition:.3g} exceeds "
-                f"max_jbar_condition = {self._max_condition:.3g} at t = {context.get_time():.4f}"
-                f" s, q = {np.round(terms.q, 4)}")
+        if self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] == 0.0:
+            return
+        terms, ts = self._terms_port.Eval(context), self._task_space_port.Eval(context)
         desired = DesiredMotion.from_vector(self._motion_port.Eval(context))
         F_des = float(self._force_port.Eval(context)[0])
-        F_ext = self._external_forces(context, scratch)
+        F_ext = self._external_forces(context, terms, ts)
         tau, F_ctrl = self._control(context, discrete_state, terms, ts, desired, F_des, F_ext)
         if not np.all(np.isfinite(tau)):
             raise FloatingPointError(
@@ -165,8 +126,8 @@ class CartesianImpedanceController(TaskSpaceController):
     """Gravity-compensated Cartesian impedance, seed eq. (3)-(4), stiff along the normal too:
     it closes contact by a set-point below the surface."""
 
-    def __init__(self, dynamics, surface, settings, period, normal_stiffness: float, **kwargs):
-        super().__init__(dynamics, surface, settings, period, **kwargs)
+    def __init__(self, settings, period, normal_stiffness: float):
+        super().__init__(settings, period)
         self._normal_stiffness = normal_stiffness
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
@@ -183,19 +144,39 @@ class GravityCompensationController(TaskSpaceController):
 
 class HybridForceImpedanceController(TaskSpaceController):
     """The seed's hybrid force-impedance controller, eq. (15)-(19); the optional PI term (20)
-    arrives on `force_feedback` from a `ForcePIController`."""
+    arrives on `force_feedback` from a `ForcePIController`.
 
-    def __init__(self, dynamics, surface, settings, period, velocity_coupling: bool = True,
-                 external_force_coupling: bool = True, **kwargs):
-        super().__init__(dynamics, surface, settings, period, **kwargs)
+    The law needs C(q, qdot) w for one velocity w of its own (C_x xd_des of eq. (16)): two
+    bias terms on `dynamics` (the model `RobotModel` evaluates), in a plant context that a
+    cache entry keeps at the positions of `robot_terms`."""
+
+    def __init__(self, dynamics: ArmDynamics, settings, period, velocity_coupling: bool = True,
+                 external_force_coupling: bool = True):
+        super().__init__(settings, period)
+        self._dynamics = dynamics
         self._velocity_coupling = velocity_coupling
         self._external_force_coupling = external_force_coupling
         self._feedback_port = self.DeclareVectorInputPort("force_feedback", 1)
+        self._coriolis_context = self.DeclareCacheEntry(
+            description="model context at the positions of robot_terms",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(dynamics.create_context()),
+                calc=self._calc_coriolis_context),
+            prerequisites_of_calc={self.input_port_ticket(self._terms_port.get_index())})
+
+    def _calc_coriolis_context(self, context, abstract_value):
+        self._dynamics.plant.SetPositions(abstract_value.get_mutable_value(),
+                                          self._terms_port.Eval(context).q)
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         F_pi = float(self._feedback_port.Eval(context)[0])
+        model_context = self._coriolis_context.Eval(context)
+
+        def coriolis(w):  # (sets only the velocities of the cached context)
+            return self._dynamics.coriolis_product(model_context, terms.qdot, w)
         return law.hybrid_torque(terms, ts, desired, F_des, F_ext, F_pi, self._settings,
-                                 self._velocity_coupling, self._external_force_coupling)
+                                 coriolis, self._velocity_coupling,
+                                 self._external_force_coupling)
 
 
 @dc.dataclass(kw_only=True)
@@ -219,11 +200,11 @@ class ConventionalController(TaskSpaceController):
     controller closes contact. Extra discrete state: [integral of the force error,
     low-passed force error]."""
 
-    def __init__(self, dynamics, surface, settings, period, force_loop: ForceLoopGains,
-                 normal_damping_stiffness: float = 0.0, **kwargs):
+    def __init__(self, settings, period, force_loop: ForceLoopGains,
+                 normal_damping_stiffness: float = 0.0):
         """`normal_damping_stiffness`: the stiffness the normal damping is designed for (the
         normal has no spring; 0 leaves it undamped, scenario.Conventional)."""
-        super().__init__(dynamics, surface, settings, period, **kwargs)
+        super().__init__(settings, period)
         self._loop = force_loop
         self._normal_damping_stiffness = normal_damping_stiffness
         # Discrete first-order low-pass, exact for a held input: y += (1 - e^{-w T})(u - y).

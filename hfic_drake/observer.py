@@ -49,13 +49,11 @@ a changing tau_ext by about 1 / K_O.
 The pure functions below are the math; `MomentumObserver` is the LeafSystem around them.
 """
 
-import dataclasses as dc
-
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
-from .arm import NUM_JOINTS, ArmDynamics
+from .arm import NUM_JOINTS, RobotTerms
+from .robot_model import abstract_model_value
 
 
 def generalized_momentum(M: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -63,14 +61,14 @@ def generalized_momentum(M: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     return M @ qdot
 
 
-def momentum_rate_model(g: np.ndarray, C: np.ndarray, qdot: np.ndarray,
+def momentum_rate_model(g: np.ndarray, CT_qdot: np.ndarray,
                         include_coriolis: bool = True) -> np.ndarray:
     """h = C^T qdot - g: the state-dependent part of pdot, so that pdot = tau + h + tau_ext
     (beta = tau + h). `include_coriolis=False` drops C^T qdot (an ablation: the estimate
     then carries -C^T qdot as a spurious external torque while the arm moves)."""
     h = -np.asarray(g, dtype=float)
     if include_coriolis:
-        h = h + C.T @ qdot
+        h = h + CT_qdot
     return h
 
 
@@ -118,16 +116,6 @@ def wrench_from_joint_torque(J: np.ndarray, tau_ext: np.ndarray,
     return U @ ((s / (s ** 2 + damping ** 2)) * (Vt @ tau_ext))
 
 
-@dc.dataclass
-class _ObserverScratch:
-    """The observer's model context and the terms at one sampled state."""
-
-    context: object
-    M: np.ndarray = None
-    h: np.ndarray = None  # C^T qdot - g (or -g without the Coriolis term)
-    J: np.ndarray = None
-
-
 class MomentumObserver(LeafSystem):
     """Generalized-momentum observer at a fixed rate; see the module docstring for the math.
 
@@ -135,13 +123,16 @@ class MomentumObserver(LeafSystem):
 
         name: MomentumObserver
         input_ports:
-        - estimated_state
+        - robot_terms
         - measured_torque
         output_ports:
         - external_torque
         - external_wrench
 
-    - `estimated_state` (14): [q; qdot] of the arm.
+    - `robot_terms` (abstract `arm.RobotTerms`): the model at the estimated state, from a
+      `robot_model.RobotModel` (the controllers' evaluation of the same tick). With
+      `rotor_inertia` the observer's links carry less inertia than that model:
+      p = (M - diag(rotor_inertia)) qdot (C, g and J do not depend on it).
     - `measured_torque` (7): the link-side joint torque the plant receives [Nm] (in the
       builder: the saturated actuation).
     - `external_torque` (7): r = tau_ext_hat [Nm], the external joint torque of eq. (1).
@@ -168,17 +159,18 @@ class MomentumObserver(LeafSystem):
     `get_net_actuation_output_port()`, the torque its steps actually used).
 
     Discrete state: `external_torque` (7), `external_wrench` (6), and the memory
-    [p_k; h_k; tau_k; initialized] (22). The model context lives in a cache entry that
-    depends only on `estimated_state`, so cloned contexts stay independent.
+    [p_k; h_k; tau_k; initialized] (22).
     """
 
-    def __init__(self, dynamics: ArmDynamics, period: float, gain,
-                 include_coriolis: bool = True, torque_sampling: str = "zoh",
-                 wrench_damping: float = 1e-3):
+    def __init__(self, period: float, gain, include_coriolis: bool = True,
+                 torque_sampling: str = "zoh", wrench_damping: float = 1e-3,
+                 rotor_inertia=None):
         """`gain`: K_O [1/s], a scalar or one per joint. `include_coriolis=False` drops the
-        C^T qdot term (ablation). `wrench_damping`: see `wrench_from_joint_torque`."""
+        C^T qdot term (ablation). `wrench_damping`: see `wrench_from_joint_torque`.
+        `rotor_inertia` (7) [kg m^2]: the reflected rotor inertia that `robot_terms.M`
+        carries but the observed links do not (flexible joints: the motors sit behind the
+        torque loop); default none."""
         super().__init__()
-        self._dynamics = dynamics
         self._period = float(period)
         self._pole = filter_pole(gain, self._period)
         self._include_coriolis = include_coriolis
@@ -186,13 +178,11 @@ class MomentumObserver(LeafSystem):
         self._torque_sampling = torque_sampling
         self._wrench_damping = wrench_damping
         n = NUM_JOINTS
-        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self._rotor_inertia = (np.zeros(n) if rotor_inertia is None
+                               else np.asarray(rotor_inertia, dtype=float))
+        self._terms_port = self.DeclareAbstractInputPort(
+            "robot_terms", abstract_model_value(RobotTerms))
         self._torque_port = self.DeclareVectorInputPort("measured_torque", n)
-        self._model_cache = self.DeclareCacheEntry(
-            description="observer model at the estimated state",
-            value_producer=ValueProducer(allocate=self._allocate_scratch,
-                                         calc=self._calc_scratch),
-            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
         self._r_index = self.DeclareDiscreteState(n)
         self._wrench_index = self.DeclareDiscreteState(6)
         self._memory_index = self.DeclareDiscreteState(3 * n + 1)
@@ -209,40 +199,19 @@ class MomentumObserver(LeafSystem):
     def period(self) -> float:
         return self._period
 
-    # --- The model cache. ----------------------------------------------------------------------
-
-    def _allocate_scratch(self):
-        context, _ = self._dynamics.create_contexts()
-        return AbstractValue.Make(_ObserverScratch(context))
-
-    def _calc_scratch(self, context, abstract_value):
-        scratch = abstract_value.get_mutable_value()
-        x = self._state_port.Eval(context)
-        if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
-        n = NUM_JOINTS
-        q, qdot = x[:n], x[n:]
-        plant, c = self._dynamics.plant, scratch.context
-        plant.SetPositions(c, q)
-        plant.SetVelocities(c, qdot)
-        scratch.M = plant.CalcMassMatrix(c)
-        g = -plant.CalcGravityGeneralizedForces(c)
-        C = self._dynamics.coriolis_matrix(c, q, qdot) if self._include_coriolis else None
-        scratch.h = momentum_rate_model(g, C, qdot, self._include_coriolis)
-        scratch.J = self._dynamics.tcp_jacobian(c)
-
     # --- The update. ---------------------------------------------------------------------------
 
     def _update(self, context, discrete_state):
         n = NUM_JOINTS
-        scratch = self._model_cache.Eval(context)
-        p = generalized_momentum(scratch.M, self._state_port.Eval(context)[n:])
+        terms = self._terms_port.Eval(context)
+        p = generalized_momentum(terms.M, terms.qdot) - self._rotor_inertia * terms.qdot
+        h = momentum_rate_model(terms.g, terms.CT_qdot, self._include_coriolis)
         tau = self._torque_port.Eval(context)
         memory = context.get_discrete_state(self._memory_index).get_value()
         if memory[-1] > 0.0:
             p_prev, h_prev, tau_prev = memory[:n], memory[n:2 * n], memory[2 * n:3 * n]
             tau_ext = external_torque_over_step(
-                p_prev, p, h_prev, scratch.h,
+                p_prev, p, h_prev, h,
                 torque_over_step(tau_prev, tau, self._torque_sampling), self._period)
             r = observer_step(context.get_discrete_state(self._r_index).get_value(),
                               tau_ext, self._pole)
@@ -251,5 +220,5 @@ class MomentumObserver(LeafSystem):
                     f"{self.get_name()}: non-finite estimate at t = {context.get_time():.4f}")
             discrete_state.set_value(self._r_index, r)
             discrete_state.set_value(self._wrench_index, wrench_from_joint_torque(
-                scratch.J, r, self._wrench_damping))
-        discrete_state.set_value(self._memory_index, np.concatenate([p, scratch.h, tau, [1.0]]))
+                terms.J, r, self._wrench_damping))
+        discrete_state.set_value(self._memory_index, np.concatenate([p, h, tau, [1.0]]))

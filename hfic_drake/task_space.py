@@ -39,8 +39,7 @@ class TaskSpace:
     J_bar_inv_dot: np.ndarray  # (7, 7) d/dt J_bar^-1 = -J_bar^-1 Jdot_bar J_bar^-1
     condition: float  # 2-norm condition number of J_bar
     M_inv: np.ndarray  # (7, 7)
-    M_bar: np.ndarray  # (6, 6) A^T M A, eq. (11)
-    C_bar: np.ndarray  # (6, 6) A^T M Adot + A^T C A, eq. (11)
+    M_bar: np.ndarray  # (6, 6) A^T M A, eq. (11); C_bar is applied by `coriolis_x`
     Lambda_y: np.ndarray  # (6, 6) task inertia of the main task y = (Phi, x)
     Lambda_Phi: float  # (J_Phi M^-1 J_Phi^T)^-1, eq. (14)
 
@@ -77,9 +76,15 @@ class TaskSpace:
     def M_x(self) -> np.ndarray:
         return self.M_bar[:5, :5]
 
-    @property
-    def C_x(self) -> np.ndarray:
-        return self.C_bar[:5, :5]
+
+
+def coriolis_x(ts: TaskSpace, M: np.ndarray, xdot: np.ndarray, coriolis) -> np.ndarray:
+    """C_x xdot with C_x the x block of C_bar = A^T M Adot + A^T C A, eq. (11), applied to
+    one vector: A_x^T (M Adot_x xdot + C (A_x xdot)), where `coriolis(w)` = C(q, qdot) w
+    (`ArmDynamics.coriolis_product`: two bias terms instead of the whole matrix C)."""
+    A_x = ts.A[:, :5]
+    w = A_x @ xdot
+    return A_x.T @ (M @ (ts.A_dot[:, :5] @ xdot) + coriolis(w))
 
 
 def task_frame_map(S: np.ndarray) -> np.ndarray:
@@ -162,14 +167,12 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
     J_bar_inv_dot = -J_bar_inv @ J_bar_dot @ J_bar_inv
 
     A = J_bar_inv[:, 1:]
-    A_dot = J_bar_inv_dot[:, 1:]
     M_bar = A.T @ terms.M @ A  # eq. (11)
-    C_bar = A.T @ terms.M @ A_dot + A.T @ terms.C @ A  # eq. (11)
     J_Phi = J_y[:1]
     Lambda_Phi = 1.0 / (J_Phi @ M_inv @ J_Phi.T).item()  # eq. (14)
     return TaskSpace(S=S, W=W, Wdot=W_dot, phi=surface.phi(p), J_bar=J_bar,
                      J_bar_dot=J_bar_dot, J_bar_inv=J_bar_inv, J_bar_inv_dot=J_bar_inv_dot,
-                     condition=condition, M_inv=M_inv, M_bar=M_bar, C_bar=C_bar,
+                     condition=condition, M_inv=M_inv, M_bar=M_bar,
                      Lambda_y=Lambda_y, Lambda_Phi=Lambda_Phi)
 
 

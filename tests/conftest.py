@@ -20,6 +20,13 @@ def rng():
     return np.random.default_rng(20230413)
 
 
+def coriolis_of(dynamics: ArmDynamics, terms):
+    """w -> C(q, qdot) w at the state of `terms` (what the hybrid controller passes its law)."""
+    context = dynamics.create_context()
+    dynamics.plant.SetPositions(context, terms.q)
+    return lambda w: dynamics.coriolis_product(context, terms.qdot, w)
+
+
 def random_configuration(rng, spread_deg: float = 25.0) -> np.ndarray:
     """A random configuration around the default polishing pose (well inside the limits)."""
     return np.deg2rad(np.array(ARM.q0_deg) + rng.uniform(-spread_deg, spread_deg, 7))

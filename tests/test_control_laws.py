@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from conftest import random_configuration
+from conftest import coriolis_of, random_configuration
 from hfic_drake import control_laws as law
 from hfic_drake.control_laws import DesiredMotion, ImpedanceSettings
-from hfic_drake.task_space import compute_task_space
+from hfic_drake.task_space import compute_task_space, coriolis_x
 from hfic_drake.trajectories import _exp_so3
 from test_task_space import NULLSPACE_JOINT, SURFACES
 
@@ -18,7 +18,7 @@ def constrained_dynamics(terms, ts, tau, F_ext):
     J_Phi = ts.J_Phi
     free = ts.J_bar[1:].T @ F_ext[1:]
     K = np.block([[terms.M, J_Phi.T], [J_Phi, np.zeros((1, 1))]])
-    rhs = np.concatenate([tau - terms.C @ terms.qdot - terms.g - free,
+    rhs = np.concatenate([tau - terms.C_qdot - terms.g - free,
                           -ts.Jdot_Phi @ terms.qdot])
     solution = np.linalg.solve(K, rhs)
     return solution[:7], solution[7]
@@ -26,15 +26,15 @@ def constrained_dynamics(terms, ts, tau, F_ext):
 
 def constrained_state(dynamics, surface, rng, nullspace_velocity=True):
     """A random state that satisfies the constraint velocity Phi_dot = 0 (8)."""
-    context, context_ad = dynamics.create_contexts()
+    context = dynamics.create_context()
     q = random_configuration(rng)
-    terms = dynamics.evaluate(context, context_ad, q, np.zeros(7))
+    terms = dynamics.evaluate(context, q, np.zeros(7))
     ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
     xi = rng.normal(size=6) * 0.5
     if not nullspace_velocity:
         xi[5] = 0.0
     qdot = ts.A @ xi  # (10)
-    terms = dynamics.evaluate(context, context_ad, q, qdot)
+    terms = dynamics.evaluate(context, q, qdot)
     return terms, compute_task_space(terms, surface, NULLSPACE_JOINT)
 
 
@@ -88,13 +88,15 @@ def test_motion_block_is_the_impedance(dynamics, rng, name):
         desired = random_desired(terms, rng)
         s = settings(terms.q)
         F_ext = np.zeros(7)
-        tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s)
+        coriolis = coriolis_of(dynamics, terms)
+        tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s, coriolis)
         qdd, _ = constrained_dynamics(terms, ts, tau, F_ext)
         xdd = ts.J_x @ qdd + ts.J_bar_dot[1:6] @ terms.qdot
         e = law.task_errors(terms, ts, desired)
         D_x = law.modal_damping(ts.M_x, s.K_x, s.damping_ratio)
-        residual = (ts.M_x @ (xdd - e.yddot_des[1:]) + (ts.C_x + D_x) @ e.ydot_err[1:]
-                    + s.K_x @ e.y_err[1:])
+        residual = (ts.M_x @ (xdd - e.yddot_des[1:])
+                    + coriolis_x(ts, terms.M, e.ydot_err[1:], coriolis)
+                    + D_x @ e.ydot_err[1:] + s.K_x @ e.y_err[1:])
         assert np.abs(residual).max() < 1e-8
 
 

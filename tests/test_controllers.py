@@ -3,11 +3,13 @@
 import numpy as np
 import pytest
 
-from conftest import ARM, random_configuration
+from conftest import ARM, coriolis_of, random_configuration
 from hfic_drake import control_laws as law
 from hfic_drake.control_laws import DesiredMotion, ImpedanceSettings
-from hfic_drake.controllers import (DIAGNOSTICS, ConventionalController, ForceLoopGains,
-                                    HybridForceImpedanceController, SingularityError)
+from hfic_drake.controllers import (DIAGNOSTICS, CartesianImpedanceController,
+                                    ConventionalController, ForceLoopGains,
+                                    HybridForceImpedanceController)
+from hfic_drake.robot_model import RobotModel, SingularityError
 from hfic_drake.force_pi import ForcePIController
 from hfic_drake.metrics import force_errors, phase_mask
 from hfic_drake.resources import diagrams_dir
@@ -26,8 +28,11 @@ def settings():
                              nullspace_stiffness=20.0, nullspace_damping=5.0)
 
 
-def fixed_inputs(system, context, q, qdot, desired, F_des, wrench):
-    system.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, qdot]))
+def fixed_inputs(system, context, terms, surface, desired, F_des, wrench):
+    """The model ports as a RobotModel on `surface` would give them at `terms`."""
+    system.GetInputPort("robot_terms").FixValue(context, terms)
+    system.GetInputPort("task_space").FixValue(
+        context, compute_task_space(terms, surface, NULLSPACE_JOINT))
     system.GetInputPort("desired_motion").FixValue(context, desired.to_vector())
     system.GetInputPort("desired_force").FixValue(context, [F_des])
     system.GetInputPort("measured_wrench").FixValue(context, wrench)
@@ -35,35 +40,39 @@ def fixed_inputs(system, context, q, qdot, desired, F_des, wrench):
 
 def some_state(dynamics, rng):
     q, qdot = random_configuration(rng), rng.normal(size=7) * 0.5
-    context, context_ad = dynamics.create_contexts()
-    terms = dynamics.evaluate(context, context_ad, q, qdot)
+    terms = dynamics.evaluate(dynamics.create_context(), q, qdot)
     desired = DesiredMotion(p=terms.p + 0.01, R=terms.R, v=np.ones(3) * 0.1, w=np.zeros(3),
                             a=np.zeros(3), alpha=np.zeros(3))
     wrench = np.concatenate([rng.normal(size=3) * 0.1, [0.5, -0.3, 9.0]])
-    return q, qdot, terms, desired, wrench
+    return terms, desired, wrench
 
 
 def test_ports_use_drakes_names(dynamics):
-    c = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD)
+    c = HybridForceImpedanceController(dynamics, settings(), PERIOD)
     inputs = {c.get_input_port(i).get_name() for i in range(c.num_input_ports())}
     outputs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
-    assert inputs == {"estimated_state", "desired_motion", "desired_force", "measured_wrench",
-                      "force_feedback"}
+    assert inputs == {"robot_terms", "task_space", "desired_motion", "desired_force",
+                      "measured_wrench", "enabled", "force_feedback"}
     assert outputs == {"actuation", "diagnostics", "external_task_force"}
+    model = RobotModel(dynamics, SURFACES["plane"], NULLSPACE_JOINT)
+    assert model.get_input_port().get_name() == "estimated_state"
+    assert {model.get_output_port(i).get_name() for i in range(2)} == {"robot_terms",
+                                                                       "task_space"}
 
 
 def test_hybrid_system_computes_the_law(dynamics, rng):
     """The LeafSystem's update is exactly the numpy law on the same inputs."""
-    q, qdot, terms, desired, wrench = some_state(dynamics, rng)
+    terms, desired, wrench = some_state(dynamics, rng)
     surface = SURFACES["plane"]
-    c = HybridForceImpedanceController(dynamics, surface, settings(), PERIOD)
+    c = HybridForceImpedanceController(dynamics, settings(), PERIOD)
     context = c.CreateDefaultContext()
-    fixed_inputs(c, context, q, qdot, desired, 10.0, wrench)
+    fixed_inputs(c, context, terms, surface, desired, 10.0, wrench)
     c.GetInputPort("force_feedback").FixValue(context, [0.7])
     tau = c.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
     ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
     F_ext = external_task_forces(ts, terms.J.T @ wrench)
-    expected, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.7, settings())
+    expected, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.7, settings(),
+                                    coriolis_of(dynamics, terms))
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
     # The measured constraint force: the wrench's normal force (pressing down, +z on the
     # tool) in the constraint coordinate.
@@ -71,23 +80,42 @@ def test_hybrid_system_computes_the_law(dynamics, rng):
     assert F_task[0] == pytest.approx(9.0, rel=1e-9)
 
 
+def test_disabled_controller_holds_its_torque(dynamics, rng):
+    """`enabled` = 0 skips the tick: the torque and diagnostics stay as they were."""
+    terms, desired, wrench = some_state(dynamics, rng)
+    c = CartesianImpedanceController(settings(), PERIOD, normal_stiffness=1000.0)
+    context = c.CreateDefaultContext()
+    fixed_inputs(c, context, terms, SURFACES["plane"], desired, 10.0, wrench)
+    c.GetInputPort("enabled").FixValue(context, [1.0])
+    computed = c.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value().copy()
+    assert np.abs(computed).max() > 1.0
+    c.GetInputPort("enabled").FixValue(context, [0.0])
+    held = c.EvalUniquePeriodicDiscreteUpdate(context)
+    assert np.all(held.get_vector(0).get_value() == 0.0)  # the (default) state, unchanged
+    assert np.all(held.get_vector(1).get_value() == 0.0)
+
+
+def model_context_at(model, q, qdot):
+    context = model.CreateDefaultContext()
+    model.get_input_port().FixValue(context, np.concatenate([q, qdot]))
+    return context
+
+
 def test_near_singular_configuration(dynamics):
     """Arm stretched: finite torques, the condition number is reported; with
     stop_on_singularity the run stops with a message."""
     q = np.zeros(7)
     q[1] = 1e-4
-    context_m, context_ad = dynamics.create_contexts()
-    terms = dynamics.evaluate(context_m, context_ad, q, np.zeros(7))
+    terms = dynamics.evaluate(dynamics.create_context(), q, np.zeros(7))
     desired = DesiredMotion(p=terms.p, R=terms.R, v=np.zeros(3), w=np.zeros(3),
                             a=np.zeros(3), alpha=np.zeros(3))
-    for cls, extra in [(HybridForceImpedanceController, {}),
-                       (ConventionalController, {"force_loop": ForceLoopGains(
-                           kp=0.2, ki=5.0, kd=0.0, derivative_cutoff_hz=20.0,
-                           integral_limit=20.0, contact_threshold=1.0)})]:
-        c = cls(dynamics, SURFACES["plane"], settings(), PERIOD, max_condition=1e4, **extra)
+    for c in [HybridForceImpedanceController(dynamics, settings(), PERIOD),
+              ConventionalController(settings(), PERIOD, force_loop=ForceLoopGains(
+                  kp=0.2, ki=5.0, kd=0.0, derivative_cutoff_hz=20.0, integral_limit=20.0,
+                  contact_threshold=1.0))]:
         context = c.CreateDefaultContext()
-        fixed_inputs(c, context, q, np.zeros(7), desired, 10.0, np.zeros(6))
-        if cls is HybridForceImpedanceController:
+        fixed_inputs(c, context, terms, SURFACES["plane"], desired, 10.0, np.zeros(6))
+        if isinstance(c, HybridForceImpedanceController):
             c.GetInputPort("force_feedback").FixValue(context, [0.0])
         else:
             c.GetInputPort("activation").FixValue(context, [1.0])
@@ -96,26 +124,20 @@ def test_near_singular_configuration(dynamics):
         diagnostics = values.get_vector(1).get_value()
         assert np.all(np.isfinite(tau)) and np.abs(tau).max() < 1e4
         assert diagnostics[DIAGNOSTICS.index("jbar_condition")] > 1e4
-    strict = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD,
-                                            max_condition=1e4, stop_on_singularity=True)
-    context = strict.CreateDefaultContext()
-    fixed_inputs(strict, context, q, np.zeros(7), desired, 10.0, np.zeros(6))
-    strict.GetInputPort("force_feedback").FixValue(context, [0.0])
+    strict = RobotModel(dynamics, SURFACES["plane"], NULLSPACE_JOINT, max_condition=1e4,
+                        stop_on_singularity=True)
+    context = model_context_at(strict, q, np.zeros(7))
+    strict.GetOutputPort("robot_terms").Eval(context)  # the terms alone are fine
     with pytest.raises(SingularityError, match="max_jbar_condition"):
-        strict.EvalUniquePeriodicDiscreteUpdate(context)
+        strict.GetOutputPort("task_space").Eval(context)
 
 
 def test_non_finite_state_is_reported(dynamics):
-    c = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD)
-    context = c.CreateDefaultContext()
+    model = RobotModel(dynamics, SURFACES["plane"], NULLSPACE_JOINT)
     q = np.deg2rad(ARM.q0_deg)
     q[2] = np.nan
-    desired = DesiredMotion(p=np.zeros(3), R=np.eye(3), v=np.zeros(3), w=np.zeros(3),
-                            a=np.zeros(3), alpha=np.zeros(3))
-    fixed_inputs(c, context, q, np.zeros(7), desired, 10.0, np.zeros(6))
-    c.GetInputPort("force_feedback").FixValue(context, [0.0])
     with pytest.raises(FloatingPointError, match="estimated_state is not finite"):
-        c.EvalUniquePeriodicDiscreteUpdate(context)
+        model.GetOutputPort("robot_terms").Eval(model_context_at(model, q, np.zeros(7)))
 
 
 def test_zero_pi_gains_are_bit_identical(dynamics, rng):
@@ -131,12 +153,12 @@ def test_zero_pi_gains_are_bit_identical(dynamics, rng):
         pi_context.SetDiscreteState(pi.EvalUniquePeriodicDiscreteUpdate(pi_context))
     feedback = pi.GetOutputPort("force_feedback").Eval(pi_context)
     assert feedback[0] == 0.0
-    q, qdot, _, desired, wrench = some_state(dynamics, rng)
+    terms, desired, wrench = some_state(dynamics, rng)
     taus = []
     for value in (feedback, [0.0]):
-        c = HybridForceImpedanceController(dynamics, SURFACES["plane"], settings(), PERIOD)
+        c = HybridForceImpedanceController(dynamics, settings(), PERIOD)
         context = c.CreateDefaultContext()
-        fixed_inputs(c, context, q, qdot, desired, 10.0, wrench)
+        fixed_inputs(c, context, terms, SURFACES["plane"], desired, 10.0, wrench)
         c.GetInputPort("force_feedback").FixValue(context, value)
         taus.append(c.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value())
     assert np.array_equal(taus[0], taus[1])

@@ -18,6 +18,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from conftest import ARM
 from hfic_drake.arm import TCP_FRAME, TOOL_BODY, ArmDynamics, add_arm, make_arm_model
+from hfic_drake.robot_model import RobotModel
+from hfic_drake.surfaces import Plane
 from hfic_drake.observer import (MomentumObserver, external_torque_over_step, filter_pole,
                                  observer_step, torque_over_step, wrench_from_joint_torque)
 
@@ -122,11 +124,14 @@ def closed_loop(gain: float, include_coriolis: bool = True, torque_sampling: str
     model, _ = make_arm_model(ARM.arm_model, ARM.tool_model, ARM.motor_inertia_scale)
     desired = builder.AddSystem(TrajectorySource(sinusoid(Q0, 0.25, 4.0, duration), 1))
     pd = add_driver(builder, plant, handles, desired)
+    robot_model = builder.AddNamedSystem("robot_model", RobotModel(
+        ArmDynamics(model), Plane([0.0, 0.0, 0.0], np.eye(3)), nullspace_joint=2))
     observer = builder.AddNamedSystem("observer", MomentumObserver(
-        ArmDynamics(model), PERIOD, gain, include_coriolis=include_coriolis,
-        torque_sampling=torque_sampling))
+        PERIOD, gain, include_coriolis=include_coriolis, torque_sampling=torque_sampling))
     builder.Connect(plant.get_state_output_port(handles.arm),
-                    observer.GetInputPort("estimated_state"))
+                    robot_model.GetInputPort("estimated_state"))
+    builder.Connect(robot_model.GetOutputPort("robot_terms"),
+                    observer.GetInputPort("robot_terms"))
     builder.Connect(pd.GetOutputPort("actuation"), observer.GetInputPort("measured_torque"))
     source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(
         [applied_tcp_wrench(plant, WRENCH)])))
@@ -187,7 +192,7 @@ def test_update_is_the_exact_first_order_response(rng, gain, sampling):
 
 
 def test_wrench_from_joint_torque_inverts_the_jacobian_transpose(dynamics, rng):
-    context, _ = dynamics.create_contexts()
+    context = dynamics.create_context()
     dynamics.plant.SetPositions(context, Q0)
     J = dynamics.tcp_jacobian(context)
     W = rng.normal(size=6)
@@ -200,13 +205,11 @@ def test_wrench_from_joint_torque_inverts_the_jacobian_transpose(dynamics, rng):
 def test_observer_alone_recovers_a_static_wrench(dynamics):
     """At rest with tau = g - J^T W the external torque is J^T W: the estimate reaches it as
     1 - exp(-K_O t)."""
-    observer = MomentumObserver(dynamics, PERIOD, gain=100.0)
+    observer = MomentumObserver(PERIOD, gain=100.0)
     context = observer.CreateDefaultContext()
-    model, _ = dynamics.create_contexts()
-    dynamics.plant.SetPositions(model, Q0)
-    J = dynamics.tcp_jacobian(model)
-    g = -dynamics.plant.CalcGravityGeneralizedForces(model)
-    observer.GetInputPort("estimated_state").FixValue(context, np.concatenate([Q0, np.zeros(7)]))
+    terms = dynamics.evaluate(dynamics.create_context(), Q0, np.zeros(7))
+    J, g = terms.J, terms.g
+    observer.GetInputPort("robot_terms").FixValue(context, terms)
     observer.GetInputPort("measured_torque").FixValue(context, g - J.T @ WRENCH)
     simulator = Simulator(observer, context)
     # Updates at t = 0 (stores p(0)), T, ..., 49 T: AdvanceTo(t) leaves the one at t for

@@ -15,8 +15,7 @@ NULLSPACE_JOINT = 2
 
 
 def task_space_at(dynamics, surface, q, qdot):
-    context, context_ad = dynamics.create_contexts()
-    terms = dynamics.evaluate(context, context_ad, q, qdot)
+    terms = dynamics.evaluate(dynamics.create_context(), q, qdot)
     return terms, compute_task_space(terms, surface, NULLSPACE_JOINT)
 
 
@@ -61,26 +60,6 @@ def test_curvature_term_is_present(dynamics, rng):
     assert abs(curvature) > 1e-3
     assert (ts_cyl.Jdot_Phi @ qdot).item() == pytest.approx(without_curvature + curvature,
                                                             rel=1e-9)
-
-
-def test_coriolis_matrix(dynamics, rng):
-    """C qdot is Drake's bias term and Mdot - 2 C is skew-symmetric (Christoffel C)."""
-    h = 1e-6
-    context, context_ad = dynamics.create_contexts()
-    for _ in range(5):
-        q, qdot = random_configuration(rng), rng.normal(size=7)
-        terms = dynamics.evaluate(context, context_ad, q, qdot)
-        dynamics.plant.SetPositions(context, q)
-        dynamics.plant.SetVelocities(context, qdot)
-        np.testing.assert_allclose(terms.C @ qdot, dynamics.plant.CalcBiasTerm(context),
-                                   atol=1e-10)
-        skew = terms.Mdot - 2 * terms.C
-        np.testing.assert_allclose(skew, -skew.T, atol=1e-10)
-        dynamics.plant.SetPositions(context, q + h * qdot)
-        M_plus = dynamics.plant.CalcMassMatrix(context)
-        dynamics.plant.SetPositions(context, q - h * qdot)
-        M_minus = dynamics.plant.CalcMassMatrix(context)
-        np.testing.assert_allclose(terms.Mdot, (M_plus - M_minus) / (2 * h), atol=1e-7)
 
 
 @pytest.mark.parametrize("name", SURFACES)

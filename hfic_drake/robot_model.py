@@ -1,0 +1,105 @@
+"""The controllers' model of the arm, evaluated once per tick for every system that needs it.
+
+.. pydrake_system::
+
+    name: RobotModel
+    input_ports:
+    - estimated_state
+    output_ports:
+    - robot_terms
+    - task_space
+
+- `estimated_state` (14): [q; qdot] of the arm, as the controllers see it.
+- `robot_terms` (abstract `arm.RobotTerms`): M, Mdot, C qdot, g, the TCP pose, J and Jdot at
+  `estimated_state` (`ArmDynamics.evaluate`).
+- `task_space` (abstract `task_space.TaskSpace`): J_bar, its inverse and the terms of eq.
+  (11), (14) on the constraint surface, from `robot_terms`.
+
+The controller, the approach controller and the momentum observer read these ports instead
+of evaluating the model themselves: the systems framework caches an output port per context,
+so every reader of one tick gets the same evaluation. The model's plant context lives in a
+cache entry that depends only on `estimated_state` (cloned contexts stay independent).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from .arm import NUM_JOINTS, ArmDynamics, RobotTerms
+from .surfaces import Surface
+from .task_space import TaskSpace, compute_task_space
+
+
+def abstract_model_value(cls) -> AbstractValue:
+    """The model value of a port carrying a `RobotTerms` or `TaskSpace` (fields unset)."""
+    return AbstractValue.Make(cls(*[None] * len(dc.fields(cls))))
+
+
+class SingularityError(RuntimeError):
+    """J_bar became too ill-conditioned and the scenario asked to stop."""
+
+
+@dc.dataclass
+class _Scratch:
+    """The model's plant context and the terms computed with it at one state."""
+
+    context: object
+    terms: RobotTerms = None
+
+
+class RobotModel(LeafSystem):
+    """See the module docstring for the ports."""
+
+    def __init__(self, dynamics: ArmDynamics, surface: Surface, nullspace_joint: int,
+                 max_condition: float = 1e4, stop_on_singularity: bool = False):
+        """`nullspace_joint`: 0-based index of the joint q_v of the null-space velocity;
+        `max_condition`: cond(J_bar) above which J_bar^-1 is damped, or, with
+        `stop_on_singularity`, the run stops with a `SingularityError`."""
+        super().__init__()
+        self._dynamics = dynamics
+        self._surface = surface
+        self._nullspace_joint = nullspace_joint
+        self._max_condition = max_condition
+        self._stop_on_singularity = stop_on_singularity
+        self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * NUM_JOINTS)
+        self._scratch = self.DeclareCacheEntry(
+            description="model terms at the estimated state",
+            value_producer=ValueProducer(allocate=self._allocate, calc=self._calc_scratch),
+            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
+        self.DeclareAbstractOutputPort(
+            "robot_terms", lambda: abstract_model_value(RobotTerms),
+            self._calc_terms, prerequisites_of_calc={self._scratch.ticket()})
+        self.DeclareAbstractOutputPort(
+            "task_space", lambda: abstract_model_value(TaskSpace),
+            self._calc_task_space, prerequisites_of_calc={self._scratch.ticket()})
+
+    @property
+    def dynamics(self) -> ArmDynamics:
+        return self._dynamics
+
+    def _allocate(self):
+        return AbstractValue.Make(_Scratch(self._dynamics.create_context()))
+
+    def _calc_scratch(self, context, abstract_value):
+        scratch = abstract_value.get_mutable_value()
+        x = self._state_port.Eval(context)
+        if not np.all(np.isfinite(x)):
+            raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
+        n = NUM_JOINTS
+        scratch.terms = self._dynamics.evaluate(scratch.context, x[:n], x[n:])
+
+    def _calc_terms(self, context, output):
+        output.set_value(self._scratch.Eval(context).terms)
+
+    def _calc_task_space(self, context, output):
+        terms = self._scratch.Eval(context).terms
+        ts = compute_task_space(terms, self._surface, self._nullspace_joint,
+                                self._max_condition)
+        if ts.condition > self._max_condition and self._stop_on_singularity:
+            raise SingularityError(
+                f"{self.get_name()}: cond(J_bar) = {ts.condition:.3g} exceeds "
+                f"max_jbar_condition = {self._max_condition:.3g} at t = {context.get_time():.4f}"
+                f" s, q = {np.round(terms.q, 4)}")
+        output.set_value(ts)

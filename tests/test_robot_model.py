@@ -1,0 +1,190 @@
+"""The shared model evaluation (RobotModel, ArmDynamics.evaluate) against the exact terms it
+replaces: the Christoffel matrix C from 14 bias terms, Jdot by autodiff, each system
+evaluating its own model."""
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from conftest import ARM, random_configuration
+from hfic_drake import control_laws as law
+from hfic_drake.arm import TCP_FRAME, ArmDynamics, RobotTerms, make_arm_model, reflected_inertia
+from hfic_drake.control_laws import DesiredMotion
+from hfic_drake.controllers import HybridForceImpedanceController
+from hfic_drake.observer import MomentumObserver
+from hfic_drake.resources import diagrams_dir
+from hfic_drake.robot_model import RobotModel
+from hfic_drake.scenario import load_scenario
+from hfic_drake.builder import build_diagram
+from hfic_drake.simulation import run_station
+from hfic_drake.surfaces import Sphere
+from hfic_drake.task_space import compute_task_space, coriolis_x, external_task_forces
+from test_controllers import settings
+from test_task_space import NULLSPACE_JOINT, SURFACES
+
+EVERY_SURFACE = dict(SURFACES, sphere=Sphere([0.55, 0.0, 0.1], 0.15))
+TOLERANCE = 1e-9
+
+
+class ExactModel:
+    """The exact per-system evaluation: C column by column from the bias term by
+    polarization, C e_j = (bias(qdot + e_j) - bias(qdot - e_j)) / 4, and Jdot by forward
+    autodiff of J along qdot."""
+
+    def __init__(self, dynamics: ArmDynamics):
+        self.plant = dynamics.plant
+        self.context = dynamics.create_context()
+        self.plant_ad = self.plant.ToAutoDiffXd()
+        self.context_ad = self.plant_ad.CreateDefaultContext()
+
+    def coriolis_matrix(self, q, qdot):
+        plant, context = self.plant, self.context
+        plant.SetPositions(context, q)
+        C = np.empty((7, 7))
+        for j, e in enumerate(np.eye(7)):
+            plant.SetVelocities(context, qdot + e)
+            plus = plant.CalcBiasTerm(context)
+            plant.SetVelocities(context, qdot - e)
+            C[:, j] = 0.25 * (plus - plant.CalcBiasTerm(context))
+        return C
+
+    def jacobian_derivative(self, q, qdot):
+        plant = self.plant_ad
+        plant.SetPositions(self.context_ad, InitializeAutoDiff(q, qdot.reshape(-1, 1))
+                           .reshape(-1))
+        world = plant.world_frame()
+        J = plant.CalcJacobianSpatialVelocity(
+            self.context_ad, JacobianWrtVariable.kV, plant.GetFrameByName(TCP_FRAME),
+            np.full(3, AutoDiffXd(0.0)), world, world)
+        return ExtractGradient(J.reshape(-1)).reshape(J.shape)
+
+    def terms(self, q, qdot):
+        """(RobotTerms, C) with every term from the exact evaluation."""
+        C = self.coriolis_matrix(q, qdot)
+        plant, context = self.plant, self.context
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, qdot)
+        tcp, world = plant.GetFrameByName(TCP_FRAME), plant.world_frame()
+        X = plant.CalcRelativeTransform(context, world, tcp)
+        terms = RobotTerms(
+            q=q, qdot=qdot, M=plant.CalcMassMatrix(context), Mdot=C + C.T, C_qdot=C @ qdot,
+            g=-plant.CalcGravityGeneralizedForces(context), p=X.translation(),
+            R=X.rotation().matrix(),
+            J=plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, tcp,
+                                                np.zeros(3), world, world),
+            Jdot=self.jacobian_derivative(q, qdot))
+        return terms, C
+
+
+def assert_close(actual, expected, what):
+    error = np.abs(np.asarray(actual) - np.asarray(expected)).max()
+    assert error <= TOLERANCE, f"{what}: |shared - exact| = {error:.3g}"
+
+
+@pytest.mark.parametrize("name", EVERY_SURFACE)
+def test_shared_terms_equal_the_exact_evaluation(dynamics, rng, name):
+    """Every term the laws read, the task space built on it, and the torques of the
+    controllers, at random states up to 2 rad/s per joint."""
+    surface = EVERY_SURFACE[name]
+    model = RobotModel(dynamics, surface, NULLSPACE_JOINT)
+    context = model.CreateDefaultContext()
+    exact = ExactModel(dynamics)
+    for _ in range(8):
+        q, qdot = random_configuration(rng), rng.uniform(-2.0, 2.0, 7)
+        model.get_input_port().FixValue(context, np.concatenate([q, qdot]))
+        terms = model.GetOutputPort("robot_terms").Eval(context)
+        ts = model.GetOutputPort("task_space").Eval(context)
+        reference, C = exact.terms(q, qdot)
+        for field in ("M", "Mdot", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
+            assert_close(getattr(terms, field), getattr(reference, field), field)
+        assert_close(terms.CT_qdot, C.T @ qdot, "C^T qdot")
+        w = rng.normal(size=7)
+        context_q = dynamics.create_context()
+        dynamics.plant.SetPositions(context_q, q)
+        assert_close(dynamics.coriolis_product(context_q, qdot, w), C @ w, "C w")
+
+        ts_exact = compute_task_space(reference, surface, NULLSPACE_JOINT)
+        for field in ("J_bar", "J_bar_dot", "J_bar_inv", "J_bar_inv_dot", "M_bar",
+                      "Lambda_y", "Wdot"):
+            assert_close(getattr(ts, field), getattr(ts_exact, field), field)
+        # C_bar of eq. (11) as a matrix, applied to a velocity.
+        A, A_dot = ts_exact.A, ts_exact.A_dot
+        C_bar = A.T @ reference.M @ A_dot + A.T @ C @ A
+        xd = rng.normal(size=5)
+        assert_close(coriolis_x(ts, terms.M, xd, lambda v: C @ v), C_bar[:5, :5] @ xd, "C_x xd")
+
+        desired = DesiredMotion(p=terms.p + rng.normal(size=3) * 0.01, R=terms.R,
+                                v=rng.normal(size=3) * 0.3, w=rng.normal(size=3) * 0.5,
+                                a=rng.normal(size=3), alpha=rng.normal(size=3))
+        F_ext = rng.normal(size=7)
+        s = settings()
+        tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s,
+                                   lambda v: dynamics.coriolis_product(context_q, qdot, v))
+        tau_exact, _ = law.hybrid_torque(reference, ts_exact, desired, 10.0, F_ext, 0.3, s,
+                                         lambda v: C @ v)
+        assert_close(tau, tau_exact, "hybrid torque")
+        tau, _ = law.impedance_torque(terms, ts, desired, 1000.0, 2.0, s, 1000.0)
+        tau_exact, _ = law.impedance_torque(reference, ts_exact, desired, 1000.0, 2.0, s,
+                                            1000.0)
+        assert_close(tau, tau_exact, "impedance torque")
+        assert_close(law.predicted_constraint_force(terms, ts, tau, F_ext),
+                     law.predicted_constraint_force(reference, ts_exact, tau, F_ext),
+                     "predicted constraint force")
+
+
+def test_observer_on_the_shared_model_equals_its_own_model(dynamics, rng):
+    """With flexible joints the observer's links carry no rotor inertia: p and h from the
+    shared (controller's) terms with `rotor_inertia` removed equal those of the observer's
+    own model, as it evaluated them before."""
+    links, _ = make_arm_model(ARM.arm_model, ARM.tool_model, 0.0)
+    exact = ExactModel(ArmDynamics(links))
+    observer = MomentumObserver(1e-3, 100.0, rotor_inertia=reflected_inertia(dynamics.plant))
+    context = observer.CreateDefaultContext()
+    model_context = dynamics.create_context()
+    assert reflected_inertia(dynamics.plant).min() > 0.0
+    for _ in range(5):
+        q, qdot = random_configuration(rng), rng.uniform(-2.0, 2.0, 7)
+        observer.GetInputPort("robot_terms").FixValue(
+            context, dynamics.evaluate(model_context, q, qdot))
+        observer.GetInputPort("measured_torque").FixValue(context, np.zeros(7))
+        memory = observer.EvalUniquePeriodicDiscreteUpdate(context).get_vector(2).get_value()
+        reference, C = exact.terms(q, qdot)
+        assert_close(memory[:7], reference.M @ qdot, "p")
+        assert_close(memory[7:14], C.T @ qdot - reference.g, "h")
+
+
+def test_exp3_torque_equals_the_per_system_evaluation(monkeypatch):
+    """One second of Exp. 3 (realistic robot, on the path): every tick's hybrid torque,
+    computed on the shared evaluation, equals the torque of the exact per-system
+    evaluation on the same inputs."""
+    records = []
+    control = HybridForceImpedanceController._control
+
+    def recording(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
+        tau, F_ctrl = control(self, context, discrete_state, terms, ts, desired, F_des, F_ext)
+        records.append((terms, desired, F_des, self._wrench_port.Eval(context).copy(),
+                        float(self._feedback_port.Eval(context)[0]), tau.copy()))
+        return tau, F_ctrl
+
+    monkeypatch.setattr(HybridForceImpedanceController, "_control", recording)
+    scenario = load_scenario(diagrams_dir() / "exp3_cylinder_fast.yaml",
+                             "controller: !HybridForceImpedance {}\napproach: null")
+    station = build_diagram(scenario)
+    result = run_station(station, 1.0, progress=False)
+    assert len(records) == 1000  # initialization and the ticks at 1, ..., 999 ms
+    assert result.normal_force[result.t > 0.5].min() > 5.0  # pressing while moving
+    assert np.abs(np.array([r[0].qdot for r in records])).max() > 0.5
+    exact = ExactModel(station.dynamics)
+    s = station.controller._settings
+    errors = []
+    for terms, desired, F_des, wrench, F_pi, tau in records:
+        reference, C = exact.terms(terms.q, terms.qdot)
+        ts = compute_task_space(reference, station.surface, s.nullspace_joint,
+                                scenario.max_jbar_condition)
+        F_ext = external_task_forces(ts, reference.J.T @ wrench)
+        tau_exact, _ = law.hybrid_torque(reference, ts, desired, F_des, F_ext, F_pi, s,
+                                         lambda v: C @ v)
+        errors.append(np.abs(tau - tau_exact).max())
+    print(f"Exp. 3, 1 s: largest |tau_shared - tau_per_system| {max(errors):.3g} Nm")
+    assert max(errors) <= TOLERANCE
