@@ -9,6 +9,9 @@ impedance:
   damping_ratio: 0.7
 surface: !Plane {}
 torque_loop: !IdealTorque {}
+# Ideal torques: the plant steps at the controller rate, with the forces of a 3 kHz plant
+# (benchmarks/mesh_convergence.py: 0.12 % RMS deviation of the normal force).
+torque_loop_rate: 1000.0
 sensing:
   force_source: !GroundTruth {}
   measurement_delay: false

@@ -21,6 +21,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from .surfaces import cross
+
 
 class ContactWrenchSensor(LeafSystem):
     def __init__(self, tool_body_index, tool_geometry_ids, X_BT: RigidTransform):
@@ -45,7 +47,7 @@ class ContactWrenchSensor(LeafSystem):
         def add(f_W, p_WC):
             nonlocal torque, force
             force = force + f_W
-            torque = torque + np.cross(p_WC - p_WT, f_W)
+            torque = torque + cross(p_WC - p_WT, f_W)
 
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)

@@ -38,6 +38,12 @@ _WORLD_X = np.array([1.0, 0.0, 0.0])
 _WORLD_Z = np.array([0.0, 0.0, 1.0])
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~30 us a call in the 1 kHz loop)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _vector3(value, name: str) -> np.ndarray:
     """A float64 copy of a 3-vector; the copy is what makes stored parameters immune to callers."""
     vector = np.array(value, dtype=np.float64)
@@ -193,7 +199,7 @@ class Cylinder(_RadialSurface):
         if not e1_norm > _PARALLEL_TOL * np.linalg.norm(zero):
             raise ValueError("zero_direction_W must be a direction not parallel to axis_W")
         self._e1 = _frozen(e1 / e1_norm)
-        self._e2 = _frozen(np.cross(self._a, self._e1))
+        self._e2 = _frozen(cross(self._a, self._e1))
         # I - a a^T projects onto the plane normal to the axis; every query needs it.
         self._radial_projector = _frozen(np.eye(3) - np.outer(self._a, self._a))
         self._tangent_projector = self._radial_projector
@@ -210,14 +216,14 @@ class Cylinder(_RadialSurface):
 
     def frame(self, p_W) -> np.ndarray:
         _, n, _ = self._radial(p_W)
-        return np.column_stack([self._a, np.cross(n, self._a), n])
+        return np.column_stack([self._a, cross(n, self._a), n])
 
     def frame_rate(self, p_W, pdot_W) -> np.ndarray:
         _, n, rho = self._radial(p_W)
         pdot = _vector3(pdot_W, "pdot_W")
         # n = grad phi, so ndot = Hess(phi) pdot; the axis a is constant.
         ndot = (self._radial_projector @ pdot - (n @ pdot) * n) / rho
-        return np.column_stack([np.zeros(3), np.cross(ndot, self._a), ndot])
+        return np.column_stack([np.zeros(3), cross(ndot, self._a), ndot])
 
     def coordinates(self, p_W) -> np.ndarray:
         x, n, rho = self._radial(p_W)
@@ -270,7 +276,7 @@ class Sphere(_RadialSurface):
         k = self._reference(n)
         t1 = k - (k @ n) * n
         t1 /= np.linalg.norm(t1)
-        return np.column_stack([t1, np.cross(n, t1), n])
+        return np.column_stack([t1, cross(n, t1), n])
 
     def frame_rate(self, p_W, pdot_W) -> np.ndarray:
         _, n, rho = self._radial(p_W)
@@ -283,7 +289,7 @@ class Sphere(_RadialSurface):
         t1 = w / w_norm
         wdot = -(k @ ndot) * n - (k @ n) * ndot
         t1dot = (wdot - (t1 @ wdot) * t1) / w_norm
-        t2dot = np.cross(ndot, t1) + np.cross(n, t1dot)
+        t2dot = cross(ndot, t1) + cross(n, t1dot)
         return np.column_stack([t1dot, t2dot, ndot])
 
     def coordinates(self, p_W) -> np.ndarray:
@@ -304,6 +310,7 @@ class Sphere(_RadialSurface):
 def surface_from_shape(shape, X_WG: RigidTransform) -> Surface:
     """The constraint surface of a Drake shape `shape` posed at X_WG in the world.
 
+    - `HalfSpace`: the plane of its boundary, origin X_WG's origin, R_WP = R_WG (outward +z).
     - `Box`: the (infinite) plane of its +z face, origin X_WG * (0, 0, height/2), R_WP = R_WG;
       the box's lateral extent is ignored, as the controller never leaves the face.
     - `Cylinder`: the infinite cylinder about the geometry z axis through X_WG's origin; beta = 0
@@ -311,6 +318,8 @@ def surface_from_shape(shape, X_WG: RigidTransform) -> Surface:
     - `Sphere`: the sphere about X_WG's origin.
     """
     R_WG = X_WG.rotation().matrix()
+    if isinstance(shape, geometry.HalfSpace):
+        return Plane(X_WG.translation(), R_WG)
     if isinstance(shape, geometry.Box):
         return Plane(X_WG.multiply(np.array([0.0, 0.0, shape.height() / 2.0])), R_WG)
     if isinstance(shape, geometry.Cylinder):
@@ -323,4 +332,4 @@ def surface_from_shape(shape, X_WG: RigidTransform) -> Surface:
     if isinstance(shape, geometry.Sphere):
         return Sphere(X_WG.translation(), shape.radius())
     raise TypeError(f"surface_from_shape: unsupported shape type {type(shape).__name__}; "
-                    "supported are Box, Cylinder and Sphere")
+                    "supported are HalfSpace, Box, Cylinder and Sphere")

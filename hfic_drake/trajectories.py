@@ -4,8 +4,8 @@ A desired trajectory is an optional approach (minimum-jerk from the initial TCP 
 path start, `depth` below the surface), a dwell, then a path given in the surface
 coordinates (u, v) of `surfaces.Surface`. The tool is kept normal to the surface: its z axis
 points into the surface, R_des = [-t1, t2, -n] of the surface frame. Velocities and
-accelerations are central differences of the analytic pose (smooth profiles make them
-accurate to ~1e-7), so any path is one `uv(t)` function.
+accelerations are central differences of the analytic pose over three poses (smooth profiles
+make them accurate to ~1e-7), so any path is one `uv(t)` function.
 """
 
 import numpy as np
@@ -164,15 +164,16 @@ class DesiredTrajectory:
         return self.surface_pose(self.path.uv(t - self.path_start_time))
 
     def motion(self, t: float) -> DesiredMotion:
+        """The pose at t and its rates from three poses, at t and t +- h: central first and
+        second differences of p, and of the rotation vectors between neighbouring poses.
+        With R(t + s) = exp([phi(s)]) R(t), phi(0) = 0: omega = phi'(0) and the angular
+        acceleration is phi''(0) (the left Jacobian's rate term omega x omega vanishes),
+        and phi(h) = e(R+, R0), -phi(-h) = e(R0, R-) for the orientation error e."""
         h = _FD_STEP
         (pm, Rm), (p0, R0), (pp, Rp) = self.pose(t - h), self.pose(t), self.pose(t + h)
-        (_, Rmm), (_, Rpp) = self.pose(t - 2 * h), self.pose(t + 2 * h)
-        w_minus = orientation_error(R0, Rmm) / (2 * h)
-        w = orientation_error(Rp, Rm) / (2 * h)
-        w_plus = orientation_error(Rpp, R0) / (2 * h)
-        return DesiredMotion(p=p0, R=R0, v=(pp - pm) / (2 * h), w=w,
-                             a=(pp - 2 * p0 + pm) / h ** 2,
-                             alpha=(w_plus - w_minus) / (2 * h))
+        ahead, behind = orientation_error(Rp, R0), orientation_error(R0, Rm)
+        return DesiredMotion(p=p0, R=R0, v=(pp - pm) / (2 * h), w=(ahead + behind) / (2 * h),
+                             a=(pp - 2 * p0 + pm) / h ** 2, alpha=(ahead - behind) / h ** 2)
 
 
 class ForceProfile:

@@ -4,11 +4,13 @@ Expected numbers come from /work/shared/MODEL_FACTS.md (KUKA LWR IV+: kuka-isir 
 and CAD inertias, CentroEPiaggio limits) and from the tool/work-piece specification.
 """
 
+import json
 import logging
+from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.geometry import Role, TriangleSurfaceMesh, VolumeMesh
+from pydrake.geometry import HalfSpace, Role, TriangleSurfaceMesh, VolumeMesh
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
@@ -21,6 +23,9 @@ from hfic_drake.resources import make_parser
 
 ARM_URL = "package://hfic_drake/kuka_lwr4plus.sdf"
 TOOL_URL = "package://hfic_drake/polishing_tool.sdf"
+# The resolutions chosen by benchmarks/mesh_convergence.py --write.
+MESH_STUDY = json.loads(
+    (Path(__file__).parent.parent / "benchmarks" / "mesh_convergence.json").read_text())
 TABLE_URL = "package://hfic_drake/table.sdf"
 CYLINDER_URL = "package://hfic_drake/cylinder.sdf"
 
@@ -100,6 +105,10 @@ def _hydroelastic_kind(scene_graph, geometry_id):
     props = inspector.GetProximityProperties(geometry_id)
     assert props.HasProperty("hydroelastic", "compliance_type")
     mesh = inspector.maybe_get_hydroelastic_mesh(geometry_id)
+    if isinstance(inspector.GetShape(geometry_id), HalfSpace):
+        # No mesh: a rigid half-space is analytic; a compliant one would need a slab.
+        assert not props.HasProperty("hydroelastic", "slab_thickness")
+        return "rigid"
     if isinstance(mesh, TriangleSurfaceMesh):
         return "rigid"
     if isinstance(mesh, VolumeMesh):
@@ -214,6 +223,9 @@ def test_pad_is_compliant(arm_tool):
     friction = props.GetProperty("material", "coulomb_friction")
     assert friction.static_friction() == pytest.approx(0.3)
     assert friction.dynamic_friction() == pytest.approx(0.3)
+    # The mesh resolution is the convergence study's choice.
+    assert props.GetProperty("hydroelastic", "resolution_hint") == \
+        MESH_STUDY["pad_resolution_hint"]
     # The holder has no collision geometry; the pad is the tool's only proximity shape.
     assert len(plant.GetCollisionGeometriesForBody(plant.GetBodyByName("tool_body"))) == 1
     # The arm's collision shapes are filtered among themselves (and the base has none).
@@ -254,10 +266,11 @@ def test_table_surface():
     diagram, plant, scene_graph, body = _work_piece(TABLE_URL, "table_top")
     surface = _check_rigid_surface(plant, scene_graph, body)
     inspector = scene_graph.model_inspector()
-    np.testing.assert_allclose(inspector.GetShape(surface).size(), [1.0, 1.0, 0.05])
-    # The frame origin lies on the top face.
+    assert isinstance(inspector.GetShape(surface), HalfSpace)
+    # The half-space's boundary is the top face through the frame origin, normal +z.
     X_BG = inspector.GetPoseInFrame(surface)
-    np.testing.assert_allclose(X_BG.translation(), [0, 0, -0.025], atol=1e-12)
+    np.testing.assert_allclose(X_BG.translation(), [0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(X_BG.rotation().matrix()[:, 2], [0, 0, 1], atol=1e-12)
     assert body.default_spatial_inertia().IsPhysicallyValid()
 
 
@@ -269,7 +282,8 @@ def test_cylinder_surface():
     assert shape.radius() == pytest.approx(0.10)
     assert shape.length() == pytest.approx(0.6)
     props = inspector.GetProximityProperties(surface)
-    assert props.GetProperty("hydroelastic", "resolution_hint") == pytest.approx(0.002)
+    assert props.GetProperty("hydroelastic", "resolution_hint") == \
+        MESH_STUDY["cylinder_resolution_hint"]
     # Axis (geometry z) along world +x with an identity weld; centre at the frame origin.
     context = diagram.CreateDefaultContext()
     query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
@@ -328,9 +342,9 @@ def pad_insets(depths=(0.8e-3, 1.2e-3, 1.6e-3)):
 
 def test_pad_force_follows_the_sphere_law():
     """Pressed into the table, the pad follows F = pi E (d'^2 - 2 d'^3 / (3 R)) with
-    d' = d - delta: the tetrahedral mesh (resolution hint h = 5 mm) is inscribed in the
-    sphere, so its surface sits a constant delta inside, of the order of the facet sag
-    R (1 - cos(h / (2 R))) = 125 um."""
+    d' = d - delta: the tetrahedral mesh (resolution hint 7.5 mm, Drake's same refinement
+    as 5 mm) is inscribed in the sphere, so its surface sits a constant delta inside, of the
+    order of the facet sag R (1 - cos(h / (2 R))) = 125 um for h = 5 mm."""
     insets = pad_insets()
     assert 0.0 < min(insets) and max(insets) < 0.25e-3
     assert max(insets) - min(insets) < 0.03e-3, insets
