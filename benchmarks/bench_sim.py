@@ -110,7 +110,8 @@ def main():
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds per run (default: the scenario's)")
     parser.add_argument("--variant", default="hybrid")
-    parser.add_argument("--ticks", type=int, default=3000)
+    parser.add_argument("--ticks", type=int, default=3000,
+                        help="Exp. 3 path ticks to time (0: skip the tick timing)")
     args = parser.parse_args()
     exp3 = None
     for name in SCENARIOS:
@@ -129,6 +130,8 @@ def main():
               f"InverseDynamicsController anchor {anchor:6.3f}; ratio {full / anchor:5.2f}")
         if name == "exp3_cylinder_fast":
             exp3 = (station, context)
+    if args.ticks == 0:
+        return
     station, context = exp3
     model, update = tick_times(station, context, args.ticks)
     print(f"Exp. 3 path, {len(update)} ticks: shared model evaluation median "

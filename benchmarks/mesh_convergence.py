@@ -17,9 +17,10 @@ at most 0.25 mm inside the sphere (the inset, measured as in tests/test_models.p
 press 1.2 mm into the table), or the force-depth law and the penetration change with it. The chosen hint is the coarsest faithful one (the cost falls with the
 resolution, and the measured costs of neighbours are within timing noise); `--write` stores the
 choice in benchmarks/mesh_convergence.json, which tests/test_models.py compares with the
-model files. The pad is studied on both scenarios (with the finest cylinder), then the
-cylinder on Exp. 3 with the chosen pad. Last, Sim. 1 (ideal torques) with the plant stepped
-at the controller rate instead of 3 kHz, against the same tolerances.
+model files. First the table on Sim. 1: its plate as a meshed rigid box against the rigid
+half-space the model uses. Then the pad on both scenarios (with the finest cylinder), then
+the cylinder on Exp. 3 with the chosen pad. Last, Sim. 1 (ideal torques) with the plant
+stepped at the controller rate instead of 3 kHz, against the same tolerances.
 """
 
 import argparse
@@ -85,6 +86,19 @@ def model_with_hint(source: str, hint: float, folder: Path) -> str:
     return path.as_uri()
 
 
+def table_as_box(folder: Path) -> str:
+    """A copy of models/table.sdf whose contact geometry is the meshed 1 x 1 x 0.05 m plate
+    instead of the half-space below its top face; returns its URL."""
+    text = (models_dir() / "table.sdf").read_text()
+    text, count = re.subn(r"<geometry>\s*<plane>.*?</plane>\s*</geometry>",
+                          "<pose>0 0 -0.025 0 0 0</pose><geometry><box><size>1.0 1.0 0.05</size>"
+                          "</box></geometry>", text, flags=re.S)
+    assert count == 1
+    path = folder / "table_box.sdf"
+    path.write_text(text)
+    return path.as_uri()
+
+
 def run(name: str, window: float, extra: str) -> dict:
     scenario = load_scenario(diagrams_dir() / f"{name}.yaml",
                              "controller: !HybridForceImpedance {}\napproach: null\n" + extra)
@@ -122,8 +136,9 @@ def print_row(label, scenario, row):
           f"{row['force_rms_error_N']:9.4f}  {'yes' if row['faithful'] else 'no'}")
 
 
-def study(label, candidates, scenarios, make_extra, window, unit=("mm", 1e3),
-          admissible=lambda value: True) -> tuple[list, float]:
+def study(label, candidates, scenarios, make_extra, window,
+          describe=lambda value: f"{value * 1e3:g} mm",
+          admissible=lambda value: True) -> tuple[list, object]:
     """Runs every candidate (finest first) on every scenario; returns (rows, the coarsest
     faithful candidate)."""
     rows, finest = [], {}
@@ -133,7 +148,7 @@ def study(label, candidates, scenarios, make_extra, window, unit=("mm", 1e3),
             r = run(name, window, make_extra(value, name))
             finest.setdefault(name, r)
             row = dict(study=label, value=value, scenario=short, **compare(r, finest[name]))
-            print_row(f"{label} {value * unit[1]:g} {unit[0]}", short, row)
+            print_row(f"{label} {describe(value)}", short, row)
             rows.append(row)
             faithful &= row["faithful"]
             cost += row["cpu_per_s"]
@@ -156,6 +171,12 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         finest_cylinder = model_with_hint("cylinder.sdf", CYLINDER_HINTS[0], folder)
+        tables = {"box": table_as_box(folder), "half-space": "package://hfic_drake/table.sdf"}
+
+        def table_extra(kind, name):
+            return f"surface: !Plane {{model: '{tables[kind]}'}}\n"
+        table_rows, _ = study("table", list(tables), [sim1], table_extra, args.window,
+                              describe=str)
 
         def pad_extra(hint, name):
             tool = model_with_hint("polishing_tool.sdf", hint, folder)
@@ -179,7 +200,7 @@ def main():
         def rate_extra(rate, name):
             return f"robot: {{tool_model: '{pad_url}'}}\ntorque_loop_rate: {rate}\n"
         rate_rows, _ = study("plant rate", [3000.0, 1000.0], [sim1], rate_extra, args.window,
-                             unit=("Hz", 1.0))
+                             describe=lambda rate: f"{rate:g} Hz")
     print(f"chosen: pad {pad * 1e3:g} mm, cylinder {cylinder * 1e3:g} mm; ideal-torque plant "
           f"at the controller rate faithful: {rate_rows[-1]['faithful']}")
     if args.write:
@@ -188,7 +209,7 @@ def main():
             window_s=args.window, max_deviation=MAX_DEVIATION,
             max_ripple_change_N=MAX_RIPPLE_CHANGE,
             pad_insets_m={str(k): v for k, v in insets.items()},
-            rows=pad_rows + cylinder_rows + rate_rows), indent=1) + "\n")
+            rows=table_rows + pad_rows + cylinder_rows + rate_rows), indent=1) + "\n")
         print(f"wrote {CHOICE_FILE}")
 
 

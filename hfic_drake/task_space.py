@@ -129,7 +129,6 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
 
     `nullspace_joint` is the 0-based index of the joint q_v that parametrizes the self-motion.
     """
-    n_dof = len(terms.q)
     J, Jdot, qdot = terms.J, terms.Jdot, terms.qdot
     p = terms.p
     pdot = J[3:] @ qdot
@@ -146,19 +145,19 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
 
     M_inv = np.linalg.inv(terms.M)
     M_inv_dot = -M_inv @ terms.Mdot @ M_inv
-    Lambda_y = damped_spd_inverse(J_y @ M_inv @ J_y.T, max_condition)
-    Lambda_y_dot = -Lambda_y @ (Jdot_y @ M_inv @ J_y.T + J_y @ M_inv_dot @ J_y.T
-                                + J_y @ M_inv @ Jdot_y.T) @ Lambda_y
+    MJt = M_inv @ J_y.T  # (shared products: every numpy call costs ~1 us at these sizes)
+    MJt_dot = M_inv_dot @ J_y.T + M_inv @ Jdot_y.T  # d/dt (M^-1 J_y^T)
+    Lambda_y = damped_spd_inverse(J_y @ MJt, max_condition)
+    Lambda_y_dot = -Lambda_y @ (Jdot_y @ MJt + J_y @ MJt_dot) @ Lambda_y
 
     # Null space (footnote 5): J_v = J_2 N with the dynamically consistent projector
-    # N = I - M^-1 J_y^T Lambda_y J_y ([31]).
-    J_pinv = M_inv @ J_y.T @ Lambda_y  # dynamically consistent pseudo-inverse of J_y
-    J_pinv_dot = (M_inv_dot @ J_y.T @ Lambda_y + M_inv @ Jdot_y.T @ Lambda_y
-                  + M_inv @ J_y.T @ Lambda_y_dot)
-    N = np.eye(n_dof) - J_pinv @ J_y
-    N_dot = -(J_pinv_dot @ J_y + J_pinv @ Jdot_y)
-    J_v = N[nullspace_joint:nullspace_joint + 1]  # J_2 N with J_2 = e_v^T
-    Jdot_v = N_dot[nullspace_joint:nullspace_joint + 1]
+    # N = I - M^-1 J_y^T Lambda_y J_y ([31]); only the row of q_v is needed.
+    v = nullspace_joint
+    J_pinv_v = MJt[v] @ Lambda_y  # row v of the dynamically consistent pseudo-inverse of J_y
+    J_pinv_dot_v = MJt_dot[v] @ Lambda_y + MJt[v] @ Lambda_y_dot
+    J_v = -(J_pinv_v @ J_y)  # J_2 N with J_2 = e_v^T
+    J_v[v] += 1.0
+    Jdot_v = -(J_pinv_dot_v @ J_y + J_pinv_v @ Jdot_y)
 
     J_bar = np.vstack([J_y, J_v])  # eq. (9)
     J_bar_dot = np.vstack([Jdot_y, Jdot_v])
@@ -168,8 +167,7 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
 
     A = J_bar_inv[:, 1:]
     M_bar = A.T @ terms.M @ A  # eq. (11)
-    J_Phi = J_y[:1]
-    Lambda_Phi = 1.0 / (J_Phi @ M_inv @ J_Phi.T).item()  # eq. (14)
+    Lambda_Phi = 1.0 / (J_y[0] @ MJt[:, 0])  # eq. (14): (J_Phi M^-1 J_Phi^T)^-1
     return TaskSpace(S=S, W=W, Wdot=W_dot, phi=surface.phi(p), J_bar=J_bar,
                      J_bar_dot=J_bar_dot, J_bar_inv=J_bar_inv, J_bar_inv_dot=J_bar_inv_dot,
                      condition=condition, M_inv=M_inv, M_bar=M_bar,
