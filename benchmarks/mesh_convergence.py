@@ -14,10 +14,11 @@ the CPU time per simulated second and the normal-force metrics against the fines
 A candidate is faithful if dev <= 2 % and |ripple - ripple_finest| <= 0.05 N on every
 scenario it was run on; a pad mesh must also keep the pad's force law: its surface may sit
 at most 0.25 mm inside the sphere (the inset, measured as in tests/test_models.py by a static
-press 1.2 mm into the table), or the force-depth law and the penetration change with it. The chosen hint is the coarsest faithful one (the cost falls with the
-resolution, and the measured costs of neighbours are within timing noise); `--write` stores the
-choice in benchmarks/mesh_convergence.json, which tests/test_models.py compares with the
-model files. First the table on Sim. 1: its plate as a meshed rigid box against the rigid
+press 1.2 mm into the table), or the force-depth law and the penetration change with it.
+The chosen hint is the coarsest faithful one (the cost falls with the resolution, and the
+measured costs of neighbours are within timing noise); `--write` stores the choice in
+benchmarks/mesh_convergence.json, which tests/test_models.py compares with the model
+files. First the table on Sim. 1: its plate as a meshed rigid box against the rigid
 half-space the model uses. Then the pad on both scenarios (with the finest cylinder), then
 the cylinder on Exp. 3 with the chosen pad. Last, Sim. 1 (ideal torques) with the plant
 stepped at the controller rate instead of 3 kHz, against the same tolerances.
@@ -180,7 +181,8 @@ def main():
 
         def pad_extra(hint, name):
             tool = model_with_hint("polishing_tool.sdf", hint, folder)
-            surface = f"surface: !Cylinder {{model: '{finest_cylinder}'}}\n" if name == exp3[0] else ""
+            surface = (f"surface: !Cylinder {{model: '{finest_cylinder}'}}\n"
+                       if name == exp3[0] else "")
             return f"robot: {{tool_model: '{tool}'}}\n" + surface
         insets = {}
         for hint in PAD_HINTS:
@@ -193,7 +195,8 @@ def main():
 
         def cylinder_extra(hint, name):
             cylinder_url = model_with_hint("cylinder.sdf", hint, folder)
-            return f"robot: {{tool_model: '{pad_url}'}}\nsurface: !Cylinder {{model: '{cylinder_url}'}}\n"
+            return (f"robot: {{tool_model: '{pad_url}'}}\n"
+                    f"surface: !Cylinder {{model: '{cylinder_url}'}}\n")
         cylinder_rows, cylinder = study("cylinder", CYLINDER_HINTS, [exp3], cylinder_extra,
                                         args.window)
 

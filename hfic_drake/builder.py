@@ -3,7 +3,9 @@
     desired_motion_source --> controller --> torque_limits --> plant (3 kHz, compliant contact)
     desired_force_source  --/    ^   ^                            |
                                  |   +--- contact_wrench_sensor <--+ (contact results)
-                                 +------- plant state ------------+
+                                 +------- robot_model <- plant state
+    (robot_model evaluates the controllers' model once per tick: robot_terms and task_space
+     feed every controller and the momentum observer)
     (FlexibleJoint: torque_limits -> torque_loop (3 kHz flexible joints) -> plant;
      HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback;
      a force controller with an approach: approach_controller and controller both feed
