@@ -190,10 +190,11 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
     _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
-    X_WG = (scenario.surface.X_WS.GetDeterministicValue()
-            @ inspector.GetPoseInFrame(surface_geometry))
+    X_WB = scenario.surface.X_WS.GetDeterministicValue()  # the surface body's frame
+    X_WG = X_WB @ inspector.GetPoseInFrame(surface_geometry)
     return Scene(plant=plant, scene_graph=scene_graph, arm=handles,
-                 surface=surface_from_shape(inspector.GetShape(surface_geometry), X_WG))
+                 surface=surface_from_shape(inspector.GetShape(surface_geometry), X_WG,
+                                            X_WB.rotation().matrix()))
 
 
 def _add_force_source(builder, scenario, scene, ground_truth, robot_model, saturation,

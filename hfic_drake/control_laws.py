@@ -11,6 +11,7 @@ The LeafSystems in controllers.py and force_pi.py only read ports and call these
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 
@@ -54,15 +55,16 @@ class TaskErrors:
 def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
     """Rotation vector e (world frame) with R = exp([e]x) R_des; |e| < pi."""
     R_err = R @ R_des.T
-    cos_angle = np.clip(0.5 * (np.trace(R_err) - 1.0), -1.0, 1.0)
-    angle = np.arccos(cos_angle)
+    # (Scalar math: numpy's scalar functions cost microseconds each at 1 kHz.)
+    trace = R_err[0, 0] + R_err[1, 1] + R_err[2, 2]
+    angle = math.acos(min(max(0.5 * (trace - 1.0), -1.0), 1.0))
     axis_sin = 0.5 * np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
                                R_err[1, 0] - R_err[0, 1]])
     if angle < 1e-6:
         return axis_sin  # sin(angle) ~ angle
-    if np.pi - angle < 1e-6:
+    if math.pi - angle < 1e-6:
         raise FloatingPointError("orientation error of pi: the rotation axis is undefined")
-    return axis_sin * (angle / np.sin(angle))
+    return axis_sin * (angle / math.sin(angle))
 
 
 def task_errors(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion) -> TaskErrors:
@@ -88,9 +90,9 @@ def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     L_inv = (V / np.sqrt(w)).T
     K_tilde = L_inv @ K @ L_inv.T
     omega2, U = np.linalg.eigh(0.5 * (K_tilde + K_tilde.T))
-    omega = np.sqrt(np.clip(omega2, 0.0, None))
+    omega = np.sqrt(np.maximum(omega2, 0.0))
     LU = L @ U
-    return LU @ np.diag(2.0 * zeta * omega) @ LU.T
+    return (LU * (2.0 * zeta * omega)) @ LU.T
 
 
 def stiffness_matrix(translational: float, rotational: float) -> np.ndarray:

@@ -307,10 +307,13 @@ class Sphere(_RadialSurface):
         ])
 
 
-def surface_from_shape(shape, X_WG: RigidTransform) -> Surface:
+def surface_from_shape(shape, X_WG: RigidTransform, R_WB: np.ndarray | None = None) -> Surface:
     """The constraint surface of a Drake shape `shape` posed at X_WG in the world.
 
-    - `HalfSpace`: the plane of its boundary, origin X_WG's origin, R_WP = R_WG (outward +z).
+    - `HalfSpace`: the plane of its boundary through X_WG's origin, outward normal n the z
+      axis of R_WG. Drake picks a half-space frame's x and y axes itself, so the tangents
+      follow R_WB (the frame of the body it belongs to, default R_WG): t1 is the x axis of
+      R_WB projected onto the plane, t2 = n x t1 (R_WP = R_WB when the normal is its z).
     - `Box`: the (infinite) plane of its +z face, origin X_WG * (0, 0, height/2), R_WP = R_WG;
       the box's lateral extent is ignored, as the controller never leaves the face.
     - `Cylinder`: the infinite cylinder about the geometry z axis through X_WG's origin; beta = 0
@@ -319,7 +322,13 @@ def surface_from_shape(shape, X_WG: RigidTransform) -> Surface:
     """
     R_WG = X_WG.rotation().matrix()
     if isinstance(shape, geometry.HalfSpace):
-        return Plane(X_WG.translation(), R_WG)
+        n = R_WG[:, 2]
+        x = (R_WG if R_WB is None else np.asarray(R_WB, dtype=float))[:, 0]
+        t1 = x - (x @ n) * n
+        if np.linalg.norm(t1) <= _PARALLEL_TOL:
+            raise ValueError("surface_from_shape: the half-space normal is the body's x axis")
+        t1 /= np.linalg.norm(t1)
+        return Plane(X_WG.translation(), np.column_stack([t1, cross(n, t1), n]))
     if isinstance(shape, geometry.Box):
         return Plane(X_WG.multiply(np.array([0.0, 0.0, shape.height() / 2.0])), R_WG)
     if isinstance(shape, geometry.Cylinder):

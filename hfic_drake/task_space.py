@@ -103,13 +103,14 @@ def task_frame_map(S: np.ndarray) -> np.ndarray:
 def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, float]:
     """J^-1, or a damped least-squares inverse when cond(J) > max_condition, so that the
     torques stay finite near singularities; returns (inverse, condition number)."""
-    U, s, Vt = np.linalg.svd(J)
+    s = np.linalg.svd(J, compute_uv=False)
     if not np.all(np.isfinite(s)):
         raise FloatingPointError("J_bar contains NaN or inf")
     condition = s[0] / s[-1] if s[-1] > 0 else np.inf
     if condition <= max_condition:
-        return (Vt.T / s) @ U.T, condition
+        return np.linalg.inv(J), condition
     # Damping that lifts the smallest singular value to about s_max / max_condition.
+    U, s, Vt = np.linalg.svd(J)
     lam2 = (s[0] / max_condition) ** 2
     return (Vt.T * (s / (s ** 2 + lam2))) @ U.T, condition
 

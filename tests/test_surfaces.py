@@ -3,7 +3,7 @@ hand-computed values and the factory from Drake shapes."""
 
 import numpy as np
 import pytest
-from pydrake.geometry import Box, Capsule
+from pydrake.geometry import Box, Capsule, HalfSpace
 from pydrake.geometry import Cylinder as DrakeCylinder
 from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform, RotationMatrix
@@ -265,6 +265,19 @@ def test_factory_box_gives_its_top_face():
     top_centre = X_WG.translation() + 0.025 * R[:, 2]
     np.testing.assert_allclose(plane.coordinates(top_centre), np.zeros(3), rtol=0, atol=1e-15)
     np.testing.assert_allclose(plane.frame(top_centre), R, rtol=0, atol=0)
+
+
+def test_factory_half_space_takes_its_tangents_from_the_body():
+    """Drake orients a half-space frame about its normal arbitrarily (HalfSpace.MakePose);
+    the plane's t1, t2 are the body's x, y, so the surface coordinates and the tool's
+    desired yaw are those of the model frame, as with a box."""
+    R_WB = RotationMatrix.MakeXRotation(0.3) @ RotationMatrix.MakeZRotation(1.1)
+    X_WG = RigidTransform(R_WB, [0.4, -0.2, 0.1]) @ HalfSpace.MakePose([0, 0, 1], [0, 0, 0])
+    assert np.abs(X_WG.rotation().matrix() - R_WB.matrix()).max() > 0.5  # Drake's own x, y
+    plane = surface_from_shape(HalfSpace(), X_WG, R_WB.matrix())
+    np.testing.assert_allclose(plane.frame(X_WG.translation()), R_WB.matrix(), atol=1e-15)
+    np.testing.assert_allclose(plane.coordinates(X_WG.translation()), np.zeros(3),
+                               atol=1e-15)
 
 
 def test_factory_horizontal_cylinder_has_beta_zero_on_top():
