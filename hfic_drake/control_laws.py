@@ -11,11 +11,12 @@ The LeafSystems in controllers.py and force_pi.py only read ports and call these
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 
 from .arm import RobotTerms
-from .task_space import I_PHI, I_V, NUM_TASK, X_ROWS, TaskSpace
+from .task_space import I_PHI, I_V, NUM_TASK, X_ROWS, TaskSpace, coriolis_x
 
 
 @dc.dataclass
@@ -54,15 +55,16 @@ class TaskErrors:
 def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
     """Rotation vector e (world frame) with R = exp([e]x) R_des; |e| < pi."""
     R_err = R @ R_des.T
-    cos_angle = np.clip(0.5 * (np.trace(R_err) - 1.0), -1.0, 1.0)
-    angle = np.arccos(cos_angle)
+    # (Scalar math: numpy's scalar functions cost microseconds each at 1 kHz.)
+    trace = R_err[0, 0] + R_err[1, 1] + R_err[2, 2]
+    angle = math.acos(min(max(0.5 * (trace - 1.0), -1.0), 1.0))
     axis_sin = 0.5 * np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
                                R_err[1, 0] - R_err[0, 1]])
     if angle < 1e-6:
         return axis_sin  # sin(angle) ~ angle
-    if np.pi - angle < 1e-6:
+    if math.pi - angle < 1e-6:
         raise FloatingPointError("orientation error of pi: the rotation axis is undefined")
-    return axis_sin * (angle / np.sin(angle))
+    return axis_sin * (angle / math.sin(angle))
 
 
 def task_errors(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion) -> TaskErrors:
@@ -88,9 +90,9 @@ def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     L_inv = (V / np.sqrt(w)).T
     K_tilde = L_inv @ K @ L_inv.T
     omega2, U = np.linalg.eigh(0.5 * (K_tilde + K_tilde.T))
-    omega = np.sqrt(np.clip(omega2, 0.0, None))
+    omega = np.sqrt(np.maximum(omega2, 0.0))
     LU = L @ U
-    return LU @ np.diag(2.0 * zeta * omega) @ LU.T
+    return (LU * (2.0 * zeta * omega)) @ LU.T
 
 
 def stiffness_matrix(translational: float, rotational: float) -> np.ndarray:
@@ -119,9 +121,10 @@ def task_torque(g: np.ndarray, J_bar: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 # --- Seed eq. (14)-(19): the hybrid force-impedance law. ---------------------------------------
 
-def motion_force(M_x, C_x, K_x, D_x, xdd_des, xd_des, x_err, xd_err) -> np.ndarray:
-    """Eq. (16): F_x^ctrl = M_x xdd_des + C_x xd_des - K_x x_err - D_x xd_err."""
-    return M_x @ xdd_des + C_x @ xd_des - K_x @ x_err - D_x @ xd_err
+def motion_force(M_x, Cx_xd_des, K_x, D_x, xdd_des, x_err, xd_err) -> np.ndarray:
+    """Eq. (16): F_x^ctrl = M_x xdd_des + C_x xd_des - K_x x_err - D_x xd_err, with the
+    product `Cx_xd_des` = C_x xd_des (task_space.coriolis_x)."""
+    return M_x @ xdd_des + Cx_xd_des - K_x @ x_err - D_x @ xd_err
 
 
 def nullspace_force(q_v: float, q_v_des: float, v: float, k: float, d: float) -> float:
@@ -135,7 +138,7 @@ def predicted_constraint_force(terms: RobotTerms, ts: TaskSpace, tau: np.ndarray
     the external forces F_ext = (., F_x^ext, F_v^ext) in the free directions."""
     J_Phi, Lam = ts.J_Phi, ts.Lambda_Phi
     free = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T @ F_ext[I_V:I_V + 1]
-    value = (Lam * J_Phi @ ts.M_inv @ (tau - terms.g - terms.C @ terms.qdot)
+    value = (Lam * J_Phi @ ts.M_inv @ (tau - terms.g - terms.C_qdot)
              + Lam * ts.Jdot_Phi @ terms.qdot
              - Lam * J_Phi @ ts.M_inv @ free)
     return value.item()
@@ -155,7 +158,7 @@ def hybrid_constraint_force(terms: RobotTerms, ts: TaskSpace, F_des: float, F_x:
         coupling_ext = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T[:, 0] * F_ext[I_V]
         value += Lam * (J_Phi @ M_inv @ coupling_ext).item()
     if velocity_coupling:
-        value += Lam * ((J_Phi @ M_inv @ terms.C - ts.Jdot_Phi) @ terms.qdot).item()
+        value += Lam * (J_Phi @ M_inv @ terms.C_qdot - ts.Jdot_Phi @ terms.qdot).item()
     return value
 
 
@@ -199,14 +202,14 @@ def nullspace_term(terms: RobotTerms, ts: TaskSpace, s: ImpedanceSettings) -> fl
 
 
 def hybrid_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion, F_des: float,
-                  F_ext: np.ndarray, F_pi: float, s: ImpedanceSettings,
+                  F_ext: np.ndarray, F_pi: float, s: ImpedanceSettings, coriolis,
                   velocity_coupling: bool = True, external_force_coupling: bool = True):
     """Eq. (15) with (16), footnote 5 and (19) (+ (20) through F_pi); returns
-    (tau, F_ctrl) with F_ctrl = (F_Phi, F_x, F_v)^ctrl."""
+    (tau, F_ctrl) with F_ctrl = (F_Phi, F_x, F_v)^ctrl. `coriolis(w)` = C(q, qdot) w."""
     e = task_errors(terms, ts, desired)
     D_x = modal_damping(ts.M_x, s.K_x, s.damping_ratio)
-    F_x = motion_force(ts.M_x, ts.C_x, s.K_x, D_x, e.yddot_des[1:], e.ydot_des[1:],
-                       e.y_err[1:], e.ydot_err[1:])
+    F_x = motion_force(ts.M_x, coriolis_x(ts, terms.M, e.ydot_des[1:], coriolis), s.K_x, D_x,
+                       e.yddot_des[1:], e.y_err[1:], e.ydot_err[1:])
     F_v = nullspace_term(terms, ts, s)
     F_Phi = hybrid_constraint_force(terms, ts, F_des, F_x, F_v, F_ext, velocity_coupling,
                                     external_force_coupling) + F_pi

@@ -39,8 +39,7 @@ class TaskSpace:
     J_bar_inv_dot: np.ndarray  # (7, 7) d/dt J_bar^-1 = -J_bar^-1 Jdot_bar J_bar^-1
     condition: float  # 2-norm condition number of J_bar
     M_inv: np.ndarray  # (7, 7)
-    M_bar: np.ndarray  # (6, 6) A^T M A, eq. (11)
-    C_bar: np.ndarray  # (6, 6) A^T M Adot + A^T C A, eq. (11)
+    M_bar: np.ndarray  # (6, 6) A^T M A, eq. (11); C_bar is applied by `coriolis_x`
     Lambda_y: np.ndarray  # (6, 6) task inertia of the main task y = (Phi, x)
     Lambda_Phi: float  # (J_Phi M^-1 J_Phi^T)^-1, eq. (14)
 
@@ -77,9 +76,15 @@ class TaskSpace:
     def M_x(self) -> np.ndarray:
         return self.M_bar[:5, :5]
 
-    @property
-    def C_x(self) -> np.ndarray:
-        return self.C_bar[:5, :5]
+
+
+def coriolis_x(ts: TaskSpace, M: np.ndarray, xdot: np.ndarray, coriolis) -> np.ndarray:
+    """C_x xdot with C_x the x block of C_bar = A^T M Adot + A^T C A, eq. (11), applied to
+    one vector: A_x^T (M Adot_x xdot + C (A_x xdot)), where `coriolis(w)` = C(q, qdot) w
+    (`ArmDynamics.coriolis_product`: two bias terms instead of the whole matrix C)."""
+    A_x = ts.A[:, :5]
+    w = A_x @ xdot
+    return A_x.T @ (M @ (ts.A_dot[:, :5] @ xdot) + coriolis(w))
 
 
 def task_frame_map(S: np.ndarray) -> np.ndarray:
@@ -98,13 +103,14 @@ def task_frame_map(S: np.ndarray) -> np.ndarray:
 def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, float]:
     """J^-1, or a damped least-squares inverse when cond(J) > max_condition, so that the
     torques stay finite near singularities; returns (inverse, condition number)."""
-    U, s, Vt = np.linalg.svd(J)
+    s = np.linalg.svd(J, compute_uv=False)
     if not np.all(np.isfinite(s)):
         raise FloatingPointError("J_bar contains NaN or inf")
     condition = s[0] / s[-1] if s[-1] > 0 else np.inf
     if condition <= max_condition:
-        return (Vt.T / s) @ U.T, condition
+        return np.linalg.inv(J), condition
     # Damping that lifts the smallest singular value to about s_max / max_condition.
+    U, s, Vt = np.linalg.svd(J)
     lam2 = (s[0] / max_condition) ** 2
     return (Vt.T * (s / (s ** 2 + lam2))) @ U.T, condition
 
@@ -124,7 +130,6 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
 
     `nullspace_joint` is the 0-based index of the joint q_v that parametrizes the self-motion.
     """
-    n_dof = len(terms.q)
     J, Jdot, qdot = terms.J, terms.Jdot, terms.qdot
     p = terms.p
     pdot = J[3:] @ qdot
@@ -141,19 +146,19 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
 
     M_inv = np.linalg.inv(terms.M)
     M_inv_dot = -M_inv @ terms.Mdot @ M_inv
-    Lambda_y = damped_spd_inverse(J_y @ M_inv @ J_y.T, max_condition)
-    Lambda_y_dot = -Lambda_y @ (Jdot_y @ M_inv @ J_y.T + J_y @ M_inv_dot @ J_y.T
-                                + J_y @ M_inv @ Jdot_y.T) @ Lambda_y
+    MJt = M_inv @ J_y.T  # (shared products: every numpy call costs ~1 us at these sizes)
+    MJt_dot = M_inv_dot @ J_y.T + M_inv @ Jdot_y.T  # d/dt (M^-1 J_y^T)
+    Lambda_y = damped_spd_inverse(J_y @ MJt, max_condition)
+    Lambda_y_dot = -Lambda_y @ (Jdot_y @ MJt + J_y @ MJt_dot) @ Lambda_y
 
     # Null space (footnote 5): J_v = J_2 N with the dynamically consistent projector
-    # N = I - M^-1 J_y^T Lambda_y J_y ([31]).
-    J_pinv = M_inv @ J_y.T @ Lambda_y  # dynamically consistent pseudo-inverse of J_y
-    J_pinv_dot = (M_inv_dot @ J_y.T @ Lambda_y + M_inv @ Jdot_y.T @ Lambda_y
-                  + M_inv @ J_y.T @ Lambda_y_dot)
-    N = np.eye(n_dof) - J_pinv @ J_y
-    N_dot = -(J_pinv_dot @ J_y + J_pinv @ Jdot_y)
-    J_v = N[nullspace_joint:nullspace_joint + 1]  # J_2 N with J_2 = e_v^T
-    Jdot_v = N_dot[nullspace_joint:nullspace_joint + 1]
+    # N = I - M^-1 J_y^T Lambda_y J_y ([31]); only the row of q_v is needed.
+    v = nullspace_joint
+    J_pinv_v = MJt[v] @ Lambda_y  # row v of the dynamically consistent pseudo-inverse of J_y
+    J_pinv_dot_v = MJt_dot[v] @ Lambda_y + MJt[v] @ Lambda_y_dot
+    J_v = -(J_pinv_v @ J_y)  # J_2 N with J_2 = e_v^T
+    J_v[v] += 1.0
+    Jdot_v = -(J_pinv_dot_v @ J_y + J_pinv_v @ Jdot_y)
 
     J_bar = np.vstack([J_y, J_v])  # eq. (9)
     J_bar_dot = np.vstack([Jdot_y, Jdot_v])
@@ -162,14 +167,11 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
     J_bar_inv_dot = -J_bar_inv @ J_bar_dot @ J_bar_inv
 
     A = J_bar_inv[:, 1:]
-    A_dot = J_bar_inv_dot[:, 1:]
     M_bar = A.T @ terms.M @ A  # eq. (11)
-    C_bar = A.T @ terms.M @ A_dot + A.T @ terms.C @ A  # eq. (11)
-    J_Phi = J_y[:1]
-    Lambda_Phi = 1.0 / (J_Phi @ M_inv @ J_Phi.T).item()  # eq. (14)
+    Lambda_Phi = 1.0 / (J_y[0] @ MJt[:, 0])  # eq. (14): (J_Phi M^-1 J_Phi^T)^-1
     return TaskSpace(S=S, W=W, Wdot=W_dot, phi=surface.phi(p), J_bar=J_bar,
                      J_bar_dot=J_bar_dot, J_bar_inv=J_bar_inv, J_bar_inv_dot=J_bar_inv_dot,
-                     condition=condition, M_inv=M_inv, M_bar=M_bar, C_bar=C_bar,
+                     condition=condition, M_inv=M_inv, M_bar=M_bar,
                      Lambda_y=Lambda_y, Lambda_Phi=Lambda_Phi)
 
 
