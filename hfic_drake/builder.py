@@ -35,6 +35,7 @@ from .activation import ActivationBlender, ActivationSettings
 from .force_pi import ForcePIController
 from .kinematics import UnreachableError, solve_tcp_pose
 from .resources import make_parser
+from .safety import add_safety_monitor
 from .ft_sensor import WristForceTorqueSensor
 from .observer import MomentumObserver as MomentumObserverSystem
 from .sensors import ContactWrenchSensor, SampledSensor
@@ -156,8 +157,10 @@ def _plan_trajectory(scenario, dynamics, surface):
         try:
             q = solve_tcp_pose(dynamics, context, p, R, q)
         except UnreachableError as e:
-            raise sc.ScenarioError(f"path: the desired trajectory at t = {t:.3f} s: {e}") \
-                from None
+            seed = "robot.q0_deg" if i == 0 else "the previous path point's"
+            raise sc.ScenarioError(
+                f"'path' at t = {t:.3f} s: {e}, seeded from {seed} configuration; move "
+                "'surface.X_WS' or the path, or change 'robot.q0_deg'") from None
         if i == 0:
             q_start = q
     q0 = q_start if approach is None else q_seed
@@ -334,6 +337,10 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     saturation = builder.AddNamedSystem("torque_limits",
                                         Saturation(-limits["torque"], limits["torque"]))
     builder.Connect(command, saturation.get_input_port())
+    # Safety reflexes every controller tick (safety.py): the true state, the command before
+    # the torque limits, the true contact wrench.
+    add_safety_monitor(builder, scenario.safety, limits, period, state, command,
+                       sensor.get_output_port())
     applied = saturation.get_output_port()
     flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
     # The true gravity torque at q0: the model plant's default context has the true tool

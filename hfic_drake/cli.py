@@ -1,24 +1,36 @@
 """The `hfic` command line.
 
-    hfic run [SCENARIO] [--scenario-text YAML] [--duration S] [--out DIR]
+    hfic run [SCENARIO] [--scenario-text YAML] [--duration S] [--out DIR] [--strict]
              [--graphviz FILE] [--json FILE] [--meshcat [--meshcat-port P]] [--html FILE]
     hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
-             [--out DIR] [--json FILE] [--html DIR]
+             [--out DIR] [--json FILE] [--html DIR] [--strict]
     hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--low X] [--high Y]
-             [--iterations N] [--json FILE]
+             [--iterations N] [--json FILE] [--out DIR]
+
+Exit codes: 0 done; 1 a numerical fault stopped the simulation; 2 a user error (scenario,
+flags, output paths), found before any simulation; 3 a safety limit (safety.on_limit: stop,
+or any violation with --strict); 130 interrupted (SIGINT, SIGTERM), the partial log kept.
 """
 
 import argparse
+import contextlib
 import json
-import signal
+import os
 import sys
 import threading
+import time
 from pathlib import Path
 
+from . import interrupts
 from .metrics import summary
 from .resources import diagrams_dir
 from .controllers import SingularityError
-from .scenario import ScenarioError, load_scenario
+from .scenario import (DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, load_scenario,
+                       range_error)
+from .simulation import Interrupted
+
+EXIT_NUMERICAL_FAULT, EXIT_USER_ERROR, EXIT_SAFETY, EXIT_INTERRUPTED = 1, 2, 3, 130
+_SHOWN_VIOLATIONS = 20  # lines of the warning block; --json has them all
 
 DEFAULT_SCENARIO = diagrams_dir() / "approach_flat.yaml"
 
@@ -72,24 +84,130 @@ def format_comparison(table: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
+@contextlib.contextmanager
+def _noted(message: str, after: float = 1.0):
+    """Prints `message` on stderr if the block is still running after `after` seconds."""
+    timer = threading.Timer(after, lambda: print(f"{message} ...", file=sys.stderr,
+                                                 flush=True))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
+def _check_flag(flag: str, value, low, high, low_open=False) -> None:
+    error = range_error(flag, value, low, high, low_open)
+    if error:
+        raise ScenarioError(error.replace(f"'{flag}'", flag, 1))
+
+
+def _check_output(flag: str, value: str | None, folder: bool = False) -> None:
+    """An output path given by `flag` can be written: a folder (created if missing) or a
+    file whose missing parent folders are created; checked before any simulation."""
+    if value is None:
+        return
+    path = Path(value)
+    if folder and path.exists() and not path.is_dir():
+        raise ScenarioError(f"{flag} {value}: exists and is not a folder; give a folder")
+    if not folder and path.is_dir():
+        raise ScenarioError(f"{flag} {value}: is a folder; give a file name")
+    if not folder and path.exists() and not os.access(path, os.W_OK):
+        raise ScenarioError(f"{flag} {value}: the file exists and is not writable")
+    ancestor = path if folder else path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ScenarioError(f"{flag} {value}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ScenarioError(f"{flag} {value}: cannot write in {ancestor}")
+
+
+def _write(path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+
+
 def _load(args):
-    scenario = load_scenario(args.scenario, args.scenario_text)
+    outputs = [("--out", args.out, True), ("--json", args.json, False),
+               ("--graphviz", getattr(args, "graphviz", None), False),
+               ("--html", args.html if hasattr(args, "html") else None,
+                args.command == "compare")]
+    for flag, value, folder in outputs:
+        _check_output(flag, value, folder)
+    if getattr(args, "meshcat_port", None) is not None:
+        _check_flag("--meshcat-port", args.meshcat_port, 0, 65535)
     if getattr(args, "duration", None) is not None:
-        if not args.duration > 0:
-            raise ScenarioError(f"--duration must be positive, got {args.duration}")
+        _check_flag("--duration", args.duration, *DURATION_RANGE, True)
+    with _noted(f"loading and checking {args.scenario}"):
+        scenario = load_scenario(args.scenario, args.scenario_text)
+    if getattr(args, "duration", None) is not None:
         scenario.duration = args.duration
     return scenario
+
+
+def _source(args) -> str:
+    return args.scenario + (" with --scenario-text" if args.scenario_text else "")
+
+
+def _build(args, scenario, meshcat=None):
+    """build_diagram, its ScenarioErrors (e.g. an unreachable path) naming the source."""
+    from .builder import build_diagram
+
+    try:
+        with _noted("building the diagram"):
+            return build_diagram(scenario, meshcat=meshcat)
+    except ScenarioError as e:
+        raise ScenarioError(f"{_source(args)}: {e}") from None
 
 
 def _variants(args, scenario):
     if not args.variants:
         return list(scenario.variants)
     names = [n.strip() for n in args.variants.split(",") if n.strip()]
+    if not names:
+        raise ScenarioError(f"--variants {args.variants!r} names no variant; the scenario "
+                            "has: " + ", ".join(scenario.variants))
     unknown = [n for n in names if n not in scenario.variants]
     if unknown:
         raise ScenarioError(f"--variants: unknown {unknown}; the scenario has: "
                             + ", ".join(scenario.variants))
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ScenarioError(f"--variants names {repeated} more than once")
     return names
+
+
+def _report_violations(name: str, result) -> None:
+    """The warning block of a run's safety violations, on stderr."""
+    violations = result.violations
+    if not violations:
+        return
+    from .safety import Violation
+
+    print(f"hfic: warning: {name}: {len(violations)} safety limit violation(s) "
+          f"(safety.on_limit: {'stop' if result.partial else 'warn'}):", file=sys.stderr)
+    for v in violations[:_SHOWN_VIOLATIONS]:
+        print("  " + Violation(**v).describe(), file=sys.stderr)
+    if len(violations) > _SHOWN_VIOLATIONS:
+        print(f"  ... and {len(violations) - _SHOWN_VIOLATIONS} more (all in --json)",
+              file=sys.stderr)
+
+
+def _safety_exit(args, results: dict) -> int:
+    """3 if a run was stopped by a safety limit, or had a violation under --strict."""
+    stopped = {n: r for n, r in results.items() if r.stop_reason.startswith("safety stop")}
+    for name, result in stopped.items():
+        print(f"hfic: {name}: the run stopped at t = {result.duration:.4f} s: "
+              f"{result.stop_reason}", file=sys.stderr)
+    if stopped:
+        return EXIT_SAFETY
+    if args.strict and any(r.violations for r in results.values()):
+        print("hfic: --strict: safety limits were exceeded", file=sys.stderr)
+        return EXIT_SAFETY
+    return 0
 
 
 def _compare(args) -> int:
@@ -98,29 +216,50 @@ def _compare(args) -> int:
 
     scenario = _load(args)
     names = _variants(args, scenario)
-    runs = compare(scenario, names, html_dir=args.html)
-    table = {name: metrics for name, (_, metrics) in runs.items()}
+    try:
+        runs = compare(scenario, names, html_dir=args.html)
+    except ScenarioError as e:  # from the builder: blame the source
+        raise ScenarioError(f"{_source(args)}: {e}") from None
+    results = {name: result for name, (result, _) in runs.items()}
+    table = {name: {**metrics, "safety_violations": results[name].violations,
+                    "stop_reason": results[name].stop_reason}
+             for name, (_, metrics) in runs.items()}
     stem = Path(args.scenario).stem
-    print(f"{stem}: path phase {runs[names[0]][0].path_start_time:.3f} ... "
-          f"{runs[names[0]][0].path_end_time:.3f} s")
+    first = results[names[0]]
+    print(f"{stem}: path phase {first.path_start_time:.3f} ... {first.path_end_time:.3f} s")
+    if first.t[-1] < first.path_start_time:
+        print(f"note: the runs end at {first.t[-1]:.3f} s, before the path begins: the "
+              "metrics cover the approach only")
     print(format_comparison(table))
-    figure = scenario_figure({n: r for n, (r, _) in runs.items()}, scenario, stem,
-                             Path(args.out) / f"{stem}_compare.png")
+    figure = scenario_figure(results, scenario, stem, Path(args.out) / f"{stem}_compare.png")
     print(f"wrote the figure to {figure}")
     if args.json:
-        Path(args.json).write_text(json.dumps(table, indent=2) + "\n")
+        _write(args.json, json.dumps(table, indent=2) + "\n")
         print(f"wrote the table to {args.json}")
-    return 0
+    for name, result in results.items():
+        _report_violations(f"variant '{name}'", result)
+    return _safety_exit(args, results)
 
 
 def _speed_limit(args) -> int:
     from .compare import speed_limit
 
+    from .compare import variant_scenario
+    from .preflight import check_models
+
+    _check_flag("--low", args.low, *SPEED_SCALE_RANGE, True)
+    _check_flag("--high", args.high, *SPEED_SCALE_RANGE, True)
+    if not args.low < args.high:
+        raise ScenarioError(f"need --low < --high, got --low {args.low}, --high {args.high}")
+    _check_flag("--iterations", args.iterations, 0, 30)
     scenario = _load(args)
-    if not 0.0 < args.low < args.high:
-        raise ScenarioError(f"need 0 < --low < --high, got {args.low}, {args.high}")
+    names = _variants(args, scenario)
+    for name in names:  # the fastest run of the search must be possible too
+        source = f"--high {args.high} (variant '{name}')"
+        check_models(variant_scenario(scenario, name, speed_scale=args.high, source=source),
+                     source)
     out = {}
-    for name in _variants(args, scenario):
+    for name in names:
         print(f"searching the speed limit of '{name}' ...", flush=True)
         out[name] = speed_limit(scenario, name, args.low, args.high,
                                 args.iterations).as_dict()
@@ -131,7 +270,7 @@ def _speed_limit(args) -> int:
               f"{v['peak_tcp_speed_m_s']:>9.3f}  {v['peak_tcp_angular_speed_rad_s']:>13.3f}  "
               f"{v['peak_joint_speed_norm_rad_s']:>16.3f}")
     if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        _write(args.json, json.dumps(out, indent=2) + "\n")
         print(f"wrote the result to {args.json}")
     return 0
 
@@ -147,17 +286,20 @@ def _add_scenario_arguments(parser):
 
 def _run(args) -> int:
     # Imported here so that `hfic --help` answers without loading Drake's systems.
-    from .builder import build_diagram
     from .simulation import run_station
 
     from . import visualization
 
     scenario = _load(args)
-    meshcat = (visualization.start_meshcat(port=args.meshcat_port)
-               if args.meshcat or args.html else None)
-    station = build_diagram(scenario, meshcat=meshcat)
+    meshcat = None
+    if args.meshcat or args.html:
+        try:
+            meshcat = visualization.start_meshcat(port=args.meshcat_port)
+        except RuntimeError as e:
+            raise ScenarioError(f"--meshcat-port {args.meshcat_port}: {e}") from None
+    station = _build(args, scenario, meshcat)
     if args.graphviz:
-        Path(args.graphviz).write_text(station.diagram.GetGraphvizString(max_depth=2))
+        _write(args.graphviz, station.diagram.GetGraphvizString(max_depth=2))
         print(f"wrote the diagram's Graphviz to {args.graphviz}")
     print(f"simulating {args.scenario} for {scenario.duration:.3f} s ...", flush=True)
     hook = None if meshcat is None else visualization.recording_hook(
@@ -170,21 +312,36 @@ def _run(args) -> int:
         visualization.publish_recording(meshcat)
     values = summary(result)
     print(format_summary(values))
-    out = Path(args.out)
-    log = result.save(out / (Path(args.scenario).stem + ".npz"))
+    log = result.save(_log_path(args))
     print(f"wrote the log to {log}")
     if args.json:
-        Path(args.json).write_text(json.dumps(values, indent=2) + "\n")
+        _write(args.json, json.dumps(values, indent=2) + "\n")
         print(f"wrote the summary to {args.json}")
+    _report_violations(args.scenario, result)
+    code = _safety_exit(args, {args.scenario: result})
     if args.meshcat:
-        stop = threading.Event()
-        # An explicit handler: the default one may have been replaced by a native library.
-        signal.signal(signal.SIGINT, lambda *_: stop.set())
         print(f"Meshcat keeps serving the run at {meshcat.web_url()} (Ctrl-C to stop)",
               flush=True)
-        while not stop.wait(0.2):
+        try:
+            while True:  # (the handlers of interrupts.handled() raise KeyboardInterrupt)
+                time.sleep(0.2)
+        except KeyboardInterrupt:
             pass
-    return 0
+    return code
+
+
+def _log_path(args, variant: str = "") -> Path:
+    stem = Path(args.scenario).stem
+    return Path(args.out) / (f"{stem}_{variant}.npz" if variant else f"{stem}.npz")
+
+
+def _interrupted(args, e: Interrupted) -> int:
+    """Keeps the partial log of an interrupted run and says where it stopped."""
+    where = f" ({e.where})" if e.where else ""
+    print(f"hfic: {e.result.stop_reason}{where}", file=sys.stderr, flush=True)
+    log = e.result.save(_log_path(args, e.variant))
+    print(f"hfic: wrote the partial log to {log}", file=sys.stderr)
+    return EXIT_INTERRUPTED
 
 
 def main(argv=None) -> int:
@@ -204,6 +361,8 @@ def main(argv=None) -> int:
                      help="Meshcat port (default: the first free one from 7000)")
     run.add_argument("--html", default=None,
                      help="record the run and write it as a standalone page")
+    run.add_argument("--strict", action="store_true",
+                     help="exit 3 if any safety limit was exceeded (safety.on_limit: warn)")
     run.set_defaults(func=_run)
     comp = commands.add_parser("compare", help="run the scenario's controller variants side by "
                                "side: table and figure")
@@ -213,6 +372,8 @@ def main(argv=None) -> int:
     comp.add_argument("--json", default=None, help="write the table as JSON")
     comp.add_argument("--html", default=None,
                       help="record each variant and write DIR/<variant>.html pages")
+    comp.add_argument("--strict", action="store_true",
+                      help="exit 3 if any safety limit was exceeded (safety.on_limit: warn)")
     comp.set_defaults(func=_compare)
     speed = commands.add_parser("speed-limit", help="bisect the speed scale for the fastest "
                                 "run without contact loss, per variant")
@@ -222,16 +383,26 @@ def main(argv=None) -> int:
     speed.add_argument("--high", type=float, default=4.0, help="largest speed scale tried")
     speed.add_argument("--iterations", type=int, default=5, help="bisection steps")
     speed.add_argument("--json", default=None, help="write the result as JSON")
+    speed.add_argument("--out", default="out",
+                       help="folder of the partial log if interrupted (default: out)")
     speed.set_defaults(func=_speed_limit)
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
-    except ScenarioError as e:
-        print(f"hfic: error: {e}", file=sys.stderr)
-        return 2
-    except (SingularityError, FloatingPointError) as e:  # numerical faults of a run
-        print(f"hfic: the simulation stopped: {e}", file=sys.stderr)
-        return 1
+        with interrupts.handled():
+            try:
+                return args.func(args)
+            except ScenarioError as e:
+                print(f"hfic: error: {e}", file=sys.stderr)
+                return EXIT_USER_ERROR
+            except (SingularityError, FloatingPointError) as e:  # numerical faults of a run
+                print(f"hfic: the simulation stopped: {e}", file=sys.stderr)
+                return EXIT_NUMERICAL_FAULT
+            except Interrupted as e:
+                return _interrupted(args, e)
+    except KeyboardInterrupt as e:  # a signal outside a simulation: nothing to keep
+        print(f"hfic: interrupted ({e or 'SIGINT'}) outside a simulation; no log to keep",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

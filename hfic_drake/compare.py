@@ -13,16 +13,23 @@ from . import visualization
 from .builder import build_diagram
 from .metrics import comparison_metrics
 from .scenario import Scenario, ScenarioError, apply_scenario_text
-from .simulation import SimulationResult, run_station, simulate
+from .simulation import Interrupted, SimulationResult, run_station, simulate
 
 
-def variant_scenario(scenario: Scenario, name: str, **overrides) -> Scenario:
-    """The scenario of one variant, with dataclass-field overrides (e.g. speed_scale)."""
+def variant_scenario(scenario: Scenario, name: str, source: str | None = None,
+                     **overrides) -> Scenario:
+    """The scenario of one variant, with dataclass-field overrides (e.g. speed_scale);
+    `source` names them in errors (default: the variant)."""
     if name not in scenario.variants:
         raise ScenarioError(f"variants: no variant '{name}'; the scenario has: "
                             + ", ".join(scenario.variants))
     return apply_scenario_text(dc.replace(scenario, **overrides), scenario.variants[name],
-                               f"variants.{name}")
+                               source or f"variants.{name}")
+
+
+def _in_run(error: Interrupted, variant: str, where: str) -> Interrupted:
+    error.variant, error.where = variant, where
+    return error
 
 
 def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
@@ -33,13 +40,18 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     for name in names or list(scenario.variants):
         log(f"running variant '{name}' ...")
         variant = variant_scenario(scenario, name)
-        if html_dir is None:
-            result = simulate(variant, progress=progress)
-        else:
-            meshcat = visualization.start_meshcat(port=0)
-            station = build_diagram(variant, meshcat=meshcat)
-            result = run_station(station, variant.duration, progress,
-                                 before_run=visualization.recording_hook(meshcat))
+        try:
+            if html_dir is None:
+                result = simulate(variant, progress=progress)
+            else:
+                meshcat = visualization.start_meshcat(port=0)
+                station = build_diagram(variant, meshcat=meshcat)
+                result = run_station(station, variant.duration, progress,
+                                     before_run=visualization.recording_hook(meshcat))
+        except Interrupted as e:
+            raise _in_run(e, name, f"variant '{name}'; done: {', '.join(runs) or 'none'}") \
+                from None
+        if html_dir is not None:
             page = Path(html_dir) / f"{name}.html"
             page.parent.mkdir(parents=True, exist_ok=True)
             size = visualization.record_to_html(meshcat, page)
@@ -78,10 +90,14 @@ def speed_limit(scenario: Scenario, name: str, low: float, high: float, iteratio
     keeps contact throughout the path phase and never saturates an actuator."""
 
     def run(scale):
-        result = simulate(variant_scenario(scenario, name, speed_scale=scale),
-                          progress=progress)
+        try:
+            result = simulate(variant_scenario(scenario, name, speed_scale=scale),
+                              progress=progress)
+        except Interrupted as e:
+            raise _in_run(e, name, f"variant '{name}' at speed_scale {scale:.4f}") from None
         metrics = comparison_metrics(result)
-        failure = _fails(metrics)
+        # A run ended by a safety limit (safety.on_limit: stop) is over the limits too.
+        failure = "actuator limit" if result.partial else _fails(metrics)
         log(f"  {name}: speed_scale {scale:.4f}: peak TCP speed "
             f"{metrics['peak_tcp_speed_m_s']:.3f} m/s, joint-speed norm "
             f"{metrics['peak_joint_speed_norm_rad_s']:.3f} rad/s -> {failure or 'ok'}")

@@ -39,5 +39,5 @@ def solve_tcp_pose(dynamics: ArmDynamics, context, p_des: np.ndarray, R_des: np.
         q = np.clip(q + step, lower, upper)
     raise UnreachableError(
         f"the TCP pose p = {np.round(p_des, 4)} m (tool normal to the surface) is not "
-        f"reachable within the joint limits from q0 = {np.round(np.rad2deg(q_seed), 1)} deg "
-        f"(remaining error {np.linalg.norm(error):.2e}); move the surface or the path start")
+        f"reachable within the joint limits from the seed q = "
+        f"{np.round(np.rad2deg(q_seed), 1)} deg (remaining error {np.linalg.norm(error):.2e})")

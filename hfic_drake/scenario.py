@@ -15,6 +15,8 @@ every user error stops before a simulation starts.
 import copy
 import dataclasses as dc
 import math
+import re
+import types
 import typing
 from pathlib import Path
 
@@ -329,6 +331,23 @@ TorqueLoop = IdealTorque | FlexibleJoint
 
 
 # ---------------------------------------------------------------------------------------------
+# Safety reflexes at run time.
+
+
+@dc.dataclass
+class Safety:
+    """What the safety monitor (safety.py) does when, at a controller tick, a joint moves
+    faster than its velocity limit, a commanded torque exceeds its effort limit (the model
+    file's limits), the contact force exceeds `max_contact_force`, or a value is not finite."""
+
+    on_limit: str = "warn"  # warn: list every violation; stop: end the run at the first one
+    max_contact_force: float = 100.0  # [N] bound on |f| of the tool's contact wrench
+
+
+ON_LIMIT_CHOICES = ("warn", "stop")
+
+
+# ---------------------------------------------------------------------------------------------
 # The whole scenario.
 
 
@@ -368,14 +387,44 @@ class Scenario:
     # Stop with an error when cond(J_bar) exceeds this; otherwise a damped inverse is used.
     max_jbar_condition: float = 1.0e4
     stop_on_singularity: bool = False
+    safety: Safety = dc.field(default_factory=Safety)
 
 
 # ---------------------------------------------------------------------------------------------
 # Loading and checking.
 
+# Input size limits (README "Limits"): far above any real scenario (the shipped ones are
+# under 3 kB), low enough that a wrong file fails at once instead of after minutes.
+MAX_TEXT_BYTES = 64 * 1024  # a scenario file or --scenario-text
+MAX_ITEMS = 1000  # entries of one YAML list or mapping
+MAX_NODES = 20000  # YAML nodes in one text, aliases counted at every use
+# The simulated time of one run, for the scenario's `duration` and the --duration flag.
+DURATION_RANGE = (0.0, 600.0)  # [s], open at 0
+SPEED_SCALE_RANGE = (0.0, 20.0)  # open at 0; also hfic speed-limit's --low and --high
+
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+class _DuplicateKey(yaml.YAMLError):
+    pass
+
 
 class _TaggedLoader(yaml.SafeLoader):
-    """Reads `!Tag {...}` nodes as (tag, value) pairs so the schema walk can report them."""
+    """Reads `!Tag {...}` nodes as (tag, value) pairs so the schema walk can report them, and
+    rejects duplicate keys, which YAML would resolve silently (the last one winning)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge" or \
+                    not isinstance(key_node, yaml.ScalarNode):
+                continue
+            if key_node.value in seen:
+                raise _DuplicateKey(f"duplicate key '{key_node.value}' at line "
+                                    f"{key_node.start_mark.line + 1} (first at line "
+                                    f"{seen[key_node.value]}); YAML would keep the last")
+            seen[key_node.value] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
 
 
 def _construct_tagged(loader, tag_suffix, node):
@@ -401,11 +450,70 @@ def _type_name(t) -> str:
     return getattr(t, "__name__", str(t))
 
 
+def _is_number(node) -> bool:
+    return not isinstance(node, bool) and isinstance(node, (int, float))
+
+
+def _check_numbers(node, where: str, source: str, length: int | None = None) -> None:
+    """`node` is a list of `length` finite numbers (a pose's vectors)."""
+    if not isinstance(node, list) or not all(_is_number(x) for x in node) or \
+            (length is not None and len(node) != length):
+        raise ScenarioError(f"{source}: '{where}' must be a list of {length} numbers, "
+                            f"got {node!r}")
+    for i, x in enumerate(node):
+        if not math.isfinite(x):
+            raise ScenarioError(f"{source}: '{where}[{i}]' = {x!r} must be finite")
+
+
+# The rotations of a pose: !Rpy {deg: [r, p, y]}, !AngleAxis {angle_deg, axis}, !Identity {}.
+_ROTATION_KEYS = {"Rpy": {"deg"}, "AngleAxis": {"angle_deg", "axis"}, "Identity": set()}
+
+
+def _check_transform(node, where: str, source: str) -> None:
+    """A deterministic pose in the world: `translation` (3 numbers) and a `rotation` tag."""
+    if not isinstance(node, dict):
+        raise ScenarioError(f"{source}: '{where}' must be a mapping with translation and "
+                            f"rotation, got {node!r}")
+    for key, value in node.items():
+        path = f"{where}.{key}"
+        if key == "base_frame":
+            if value not in (None, "world"):
+                raise ScenarioError(f"{source}: '{path}' = {value!r}: poses are in the world "
+                                    "frame; omit base_frame or write 'world'")
+        elif key == "translation":
+            if isinstance(value, _Tagged):
+                raise ScenarioError(f"{source}: '{path}' !{value.tag}: random poses are not "
+                                    "supported; write [x, y, z] in metres")
+            _check_numbers(value, path, source, 3)
+        elif key == "rotation":
+            if not isinstance(value, _Tagged) or value.tag not in _ROTATION_KEYS:
+                got = f"!{value.tag}" if isinstance(value, _Tagged) else repr(value)
+                raise ScenarioError(
+                    f"{source}: '{path}' must be !Rpy {{deg: [roll, pitch, yaw]}}, "
+                    f"!AngleAxis {{angle_deg: a, axis: [x, y, z]}} or !Identity {{}}, got {got}")
+            fields = value.value or {}
+            if not isinstance(fields, dict) or set(fields) != _ROTATION_KEYS[value.tag]:
+                raise ScenarioError(
+                    f"{source}: '{path}' !{value.tag} takes exactly: "
+                    + (", ".join(sorted(_ROTATION_KEYS[value.tag])) or "nothing")
+                    + f"; got {fields!r}")
+            if "deg" in fields:
+                _check_numbers(fields["deg"], f"{path}.deg", source, 3)
+            if "axis" in fields:
+                _check_numbers(fields["axis"], f"{path}.axis", source, 3)
+                if not any(fields["axis"]):
+                    raise ScenarioError(f"{source}: '{path}.axis' must not be zero")
+                _check_numbers([fields["angle_deg"]], f"{path}.angle_deg", source, 1)
+        else:
+            raise ScenarioError(f"{source}: unknown key '{path}'; a pose takes: base_frame, "
+                                "translation, rotation")
+
+
 def _check_node(node, schema, where: str, source: str) -> None:
     """Raises ScenarioError when `node` (plain YAML data) does not fit `schema`."""
     origin = typing.get_origin(schema)
     args = typing.get_args(schema)
-    if origin in (typing.Union, __import__("types").UnionType):
+    if origin in (typing.Union, types.UnionType):
         options = [a for a in args if a is not type(None)]
         if node is None and type(None) in args:
             return
@@ -427,30 +535,34 @@ def _check_node(node, schema, where: str, source: str) -> None:
             return
         _check_node(node, options[0], where, source)
         return
+    if schema is Transform:
+        _check_transform(node, where, source)
+        return
     if isinstance(node, _Tagged):
-        if schema is Transform or _type_name(schema) == "Rotation":
-            return  # Drake's own schema types carry their own tags (!Rpy, ...).
         raise ScenarioError(f"{source}: '{where}' does not take a tag (!{node.tag})")
-    if dc.is_dataclass(schema):
-        if node is None:
+    if isinstance(node, (dict, list)) and len(node) > MAX_ITEMS:
+        raise ScenarioError(f"{source}: '{where}' has {len(node)} entries; at most {MAX_ITEMS} "
+                            "are allowed")
+    if dc.is_dataclass(schema) or hasattr(schema, "__fields__"):
+        # Ours, or Drake's own config types (e.g. MultibodyPlantConfig).
+        if node is None and dc.is_dataclass(schema):
             return
         if not isinstance(node, dict):
             raise ScenarioError(
                 f"{source}: '{where}' must be a mapping of {schema.__name__} fields, "
                 f"got {node!r}")
-        fields = {f.name: f for f in dc.fields(schema)}
-        hints = typing.get_type_hints(schema)
+        if dc.is_dataclass(schema):
+            hints = typing.get_type_hints(schema)
+            fields = {f.name: hints[f.name] for f in dc.fields(schema)}
+        else:
+            fields = {f.name: f.type for f in schema.__fields__}
         for key, value in node.items():
             path = f"{where}.{key}" if where else str(key)
             if key not in fields:
                 raise ScenarioError(
                     f"{source}: unknown key '{path}'; {schema.__name__} takes: "
                     + ", ".join(fields))
-            _check_node(value, hints[key], path, source)
-        return
-    if schema is Transform or _type_name(schema) == "Transform":
-        if not isinstance(node, dict):
-            raise ScenarioError(f"{source}: '{where}' must be a Transform mapping")
+            _check_node(value, fields[key], path, source)
         return
     if origin is dict:
         if not isinstance(node, dict):
@@ -469,40 +581,65 @@ def _check_node(node, schema, where: str, source: str) -> None:
         if not isinstance(node, bool):
             raise ScenarioError(f"{source}: '{where}' must be true or false, got {node!r}")
         return
-    if schema in (float, int):
-        if isinstance(node, bool) or not isinstance(node, (int, float)):
-            raise ScenarioError(
-                f"{source}: '{where}' must be a number ({schema.__name__}), got {node!r}")
-        if schema is int and isinstance(node, float) and not node.is_integer():
+    if schema is float:
+        # YAML 1.1 reads 1e5 (no dot) as a string; Drake's parser reads it as the number.
+        if not (_is_number(node) or (isinstance(node, str) and _NUMBER.fullmatch(node))):
+            raise ScenarioError(f"{source}: '{where}' must be a number, got {node!r} (write "
+                                "e.g. 1.5, 1.0e5 or 100000)")
+        return
+    if schema is int:
+        if isinstance(node, bool) or not isinstance(node, int):
             raise ScenarioError(f"{source}: '{where}' must be an integer, got {node!r}")
         return
     if schema is str:
         if not isinstance(node, str):
             raise ScenarioError(f"{source}: '{where}' must be a string, got {node!r}")
         return
-    if hasattr(schema, "__fields__"):  # Drake's own config types, e.g. MultibodyPlantConfig.
-        if not isinstance(node, dict):
-            raise ScenarioError(f"{source}: '{where}' must be a mapping of "
-                                f"{schema.__name__} fields, got {node!r}")
-        fields = {f.name: f.type for f in schema.__fields__}
-        for key, value in node.items():
-            path = f"{where}.{key}"
-            if key not in fields:
-                raise ScenarioError(
-                    f"{source}: unknown key '{path}'; {schema.__name__} takes: "
-                    + ", ".join(fields))
-            _check_node(value, fields[key], path, source)
 
 
-def _parse_text(text: str, source: str, defaults: Scenario) -> Scenario:
+def _count_nodes(data, limit: int) -> int:
+    """The number of YAML nodes in `data` (a shared alias counted at each use), stopping at
+    `limit` + 1 so that an alias bomb costs nothing."""
+    count, stack = 0, [data]
+    while stack and count <= limit:
+        node = stack.pop()
+        count += 1
+        if isinstance(node, _Tagged):
+            stack.append(node.value)
+        elif isinstance(node, dict):
+            stack.extend(node.keys())
+            stack.extend(node.values())
+        elif isinstance(node, list):
+            stack.extend(node)
+    return count
+
+
+def _parse_text(text: str, source: str, defaults: Scenario, empty_ok: bool = True) -> Scenario:
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size > MAX_TEXT_BYTES:
+        raise ScenarioError(f"{source}: {size} bytes of YAML; at most {MAX_TEXT_BYTES} are "
+                            "allowed")
+    if "\x00" in text:
+        raise ScenarioError(f"{source}: contains NUL bytes; a scenario is YAML text")
     try:
         data = yaml.load(text, Loader=_TaggedLoader)
+    except _DuplicateKey as e:
+        raise ScenarioError(f"{source}: {e}") from None
     except yaml.YAMLError as e:
         raise ScenarioError(f"{source}: not valid YAML: {e}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: the YAML is nested too deeply") from None
     if data is None:
+        if not empty_ok:
+            raise ScenarioError(f"{source}: the file is empty (no scenario fields); write {{}} "
+                                "to run the defaults")
         return defaults
     if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a scenario must be a mapping of Scenario fields")
+        raise ScenarioError(f"{source}: a scenario must be a mapping of Scenario fields, got "
+                            f"{type(data).__name__}")
+    if _count_nodes(data, MAX_NODES) > MAX_NODES:
+        raise ScenarioError(f"{source}: more than {MAX_NODES} YAML nodes (aliases counted at "
+                            "each use); that is not a scenario")
     _check_node(data, Scenario, "", source)
     try:
         # A file's `variants` replace the defaults instead of adding to them.
@@ -519,51 +656,79 @@ def apply_scenario_text(scenario: Scenario, text: str, source: str) -> Scenario:
     return result
 
 
-def _check_models(s: Scenario, source: str) -> None:
-    """Every model URL resolves (package://hfic_drake/..., file://..., or a path)."""
-    from .resources import register_package  # (pydrake.multibody only here)
-    from pydrake.multibody.parsing import PackageMap
-
-    package_map = PackageMap()
-    register_package(package_map)
-    for field, url in (("robot.arm_model", s.robot.arm_model),
-                       ("robot.tool_model", s.robot.tool_model),
-                       ("surface.model", s.surface.model)):
-        try:
-            path = Path(package_map.ResolveUrl(url))
-        except Exception as e:  # Drake raises RuntimeError with its own wording
-            raise ScenarioError(f"{source}: '{field}' = {url!r} does not resolve: {e}") \
-                from None
-        if not path.is_file():
-            raise ScenarioError(f"{source}: '{field}' = {url!r}: no such file {path}")
+def read_scenario_file(path: Path) -> str:
+    """The text of a scenario file, or a ScenarioError saying why it is not one."""
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    size = path.stat().st_size
+    if size > MAX_TEXT_BYTES:
+        raise ScenarioError(f"{path}: {size} bytes; a scenario file may have at most "
+                            f"{MAX_TEXT_BYTES}")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: not a text file (not UTF-8 at byte {e.start})") from None
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot be read: {e.strerror}") from None
+    return text
 
 
 def load_scenario(path: str | Path | None = None, scenario_text: str = "") -> Scenario:
     """Reads a scenario file (or the defaults when `path` is None), then applies
-    `scenario_text` (YAML) on top, and checks the result."""
+    `scenario_text` (YAML) on top, and checks the result: ranges (`validate_scenario`), then
+    against the model files (`preflight.check_models`), for every variant too.
+
+    The file must be valid on its own, so that an error is blamed on where it is written:
+    the file, or --scenario-text."""
+    from .preflight import check_models  # (loads Drake's multibody only here)
+
     scenario = Scenario()
+    source = "scenario"
     if path is not None:
         path = Path(path)
-        if not path.is_file():
-            raise ScenarioError(f"{path}: no such scenario file")
-        scenario = _parse_text(path.read_text(), str(path), scenario)
+        source = str(path)
+        scenario = _parse_text(read_scenario_file(path), source, scenario, empty_ok=False)
+        validate_scenario(scenario, source)
     if scenario_text:
         scenario = _parse_text(scenario_text, "--scenario-text", scenario)
-    source = str(path) if path is not None else "scenario"
-    validate_scenario(scenario, source)
-    _check_models(scenario, source)
+        source = "--scenario-text" if path is None else f"{path} with --scenario-text"
+        validate_scenario(scenario, "--scenario-text")
+    if path is None and not scenario_text:
+        validate_scenario(scenario, source)
+    check_models(scenario, source)
     for name, text in scenario.variants.items():  # fail now, not after other variants ran
-        apply_scenario_text(scenario, text, f"{source}: variants.{name}")
+        if not name.strip() or "," in name:
+            raise ScenarioError(f"{source}: variant name {name!r} must be non-empty and have "
+                                "no comma (--variants takes a comma-separated list)")
+        variant_source = f"{source}: variants.{name}"
+        check_models(apply_scenario_text(scenario, text, variant_source), variant_source)
     return scenario
+
+
+def range_error(field: str, value, low: float, high: float, low_open: bool = False) -> str | None:
+    """Why `value` is not a finite number in [low, high] (or (low, high]); None if it is."""
+    try:
+        ok = (low < value if low_open else low <= value) and value <= high and \
+            math.isfinite(value)
+    except TypeError:
+        ok = False
+    if ok:
+        return None
+    bracket = "(" if low_open else "["
+    return f"'{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}]"
 
 
 def _require(source: str, field: str, value: float, low: float, high: float,
              low_open: bool = False) -> None:
-    ok = (low < value if low_open else low <= value) and value <= high
-    if not (ok and math.isfinite(value)):
-        bracket = "(" if low_open else "["
-        raise ScenarioError(
-            f"{source}: '{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}]")
+    error = range_error(field, value, low, high, low_open)
+    if error:
+        raise ScenarioError(f"{source}: {error}")
+
+
+def _require_choice(source: str, field: str, value: str, choices) -> None:
+    if value not in choices:
+        raise ScenarioError(f"{source}: '{field}' = {value!r}; allowed: "
+                            + ", ".join(repr(c) for c in choices))
 
 
 def _validate_gains(source: str, where: str, g: ImpedanceGains) -> None:
@@ -575,8 +740,44 @@ def _validate_gains(source: str, where: str, g: ImpedanceGains) -> None:
     _require(source, f"{where}.nullspace_damping", g.nullspace_damping, 0.0, 1e3)
 
 
+# Drake's MultibodyPlantConfig: the strings it knows, and ranges of its numbers (Drake
+# aborts the process, uncatchable, on a stiction_tolerance <= 0).
+_PLANT_CHOICES = {
+    "contact_model": ("point", "hydroelastic", "hydroelastic_with_fallback"),
+    "discrete_contact_approximation": ("", "tamsi", "sap", "similar", "lagged"),
+    "contact_surface_representation": ("triangle", "polygon"),
+}
+_PLANT_RANGES = {"penetration_allowance": (0.0, 1.0), "stiction_tolerance": (0.0, 1.0),
+                 "sap_near_rigid_threshold": (0.0, 1e3)}
+
+
+def _validate_pose(source: str, field: str, X: Transform) -> None:
+    """A deterministic pose with finite values (programmatic scenarios skip the YAML walk)."""
+    if X.base_frame not in (None, "world"):
+        raise ScenarioError(f"{source}: '{field}.base_frame' = {X.base_frame!r}: poses are in "
+                            "the world frame")
+    if not X.IsDeterministic():  # (GetDeterministicValue would abort the process)
+        raise ScenarioError(f"{source}: '{field}' is random; give a fixed pose")
+    rotation = X.rotation.value
+    values = list(X.translation) + list(getattr(rotation, "deg", [])) + \
+        [getattr(rotation, "angle_deg", 0.0)] + list(getattr(rotation, "axis", []))
+    if not all(math.isfinite(v) for v in values):
+        raise ScenarioError(f"{source}: '{field}' has a value that is not finite: "
+                            f"translation {list(X.translation)}, rotation {rotation}")
+    if hasattr(rotation, "axis") and not any(rotation.axis):
+        raise ScenarioError(f"{source}: '{field}.rotation.axis' must not be zero")
+
+
 def validate_scenario(s: Scenario, source: str = "scenario") -> None:
     """Range checks of every number a user sets; raises ScenarioError naming the field."""
+    _validate_pose(source, "surface.X_WS", s.surface.X_WS)
+    for name, choices in _PLANT_CHOICES.items():
+        _require_choice(source, f"plant_config.{name}", getattr(s.plant_config, name), choices)
+    for name, (low, high) in _PLANT_RANGES.items():
+        _require(source, f"plant_config.{name}", getattr(s.plant_config, name), low, high,
+                 True)
+    _require_choice(source, "safety.on_limit", s.safety.on_limit, ON_LIMIT_CHOICES)
+    _require(source, "safety.max_contact_force", s.safety.max_contact_force, 0.0, 1e4, True)
     if len(s.robot.q0_deg) != 7:
         raise ScenarioError(f"{source}: 'robot.q0_deg' needs 7 joint angles, got "
                             f"{len(s.robot.q0_deg)}")
@@ -587,7 +788,7 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
             if not math.isfinite(value):
                 raise ScenarioError(f"{source}: 'path.{name}[{i}]' must be finite")
     _require(source, "robot.motor_inertia_scale", s.robot.motor_inertia_scale, 0.0, 1.0)
-    _require(source, "duration", s.duration, 0.0, 600.0, True)
+    _require(source, "duration", s.duration, *DURATION_RANGE, True)
     _require(source, "controller_rate", s.controller_rate, 100.0, 10000.0)
     _require(source, "torque_loop_rate", s.torque_loop_rate, 100.0, 20000.0)
     ratio = s.torque_loop_rate / s.controller_rate
@@ -669,7 +870,7 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
         _require(source, "path.peak_speed", p.peak_speed, 0.0, 5.0, True)
         _require(source, "path.revolutions", p.revolutions, 0.0, 1000.0, True)
         _require(source, "path.ramp_time", p.ramp_time, 0.01, 60.0)
-    _require(source, "speed_scale", s.speed_scale, 0.0, 20.0, True)
+    _require(source, "speed_scale", s.speed_scale, *SPEED_SCALE_RANGE, True)
     _require(source, "settle_time", s.settle_time, 0.0, 60.0)
     z = s.sensing
     for name in ("position_noise_std", "velocity_noise_std", "torque_noise_std"):
@@ -713,3 +914,7 @@ def validate_scenario(s: Scenario, source: str = "scenario") -> None:
                 any(t < 0.0 for t in f.times):
             raise ScenarioError(f"{source}: 'desired_force.times' must be >= 0 and at least "
                                 f"ramp_time ({f.ramp_time} s) apart, got {f.times}")
+    highest = f.value if isinstance(f, ConstantForce) else max(f.values, default=0.0)
+    if not highest < s.safety.max_contact_force:
+        raise ScenarioError(f"{source}: 'safety.max_contact_force' ({s.safety.max_contact_force}"
+                            f" N) must exceed the desired force ({highest} N)")

@@ -2,18 +2,21 @@
 
 The result is self-contained (it carries the scenario YAML and the surface-frame quantities
 computed from the logs), saves to and loads from a single `.npz` file, and is what the
-metrics, the CLI and the notebooks read.
+metrics, the CLI and the notebooks read. A run that ended early (a safety stop, or a signal:
+`Interrupted`) keeps its log up to there and is marked `partial`, with its `stop_reason`.
 """
 
 import dataclasses as dc
+import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import Simulator, SimulatorStatus
 
+from . import interrupts
 from .arm import NUM_JOINTS
 from .builder import Station, build_diagram
 from .scenario import Scenario
@@ -56,6 +59,14 @@ class SimulationResult:
     duration: float  # [s] simulated time
     wall_time_s: float
     realtime_factor: float
+    # safety.Violation.as_dict of every limit exceeded (safety.on_limit: warn), as JSON.
+    violations_json: str = "[]"
+    partial: bool = False  # the run ended before the requested duration...
+    stop_reason: str = ""  # ...for this reason (a safety stop, or the signal that ended it)
+
+    @property
+    def violations(self) -> list[dict]:
+        return json.loads(self.violations_json)
 
     def save(self, path) -> Path:
         path = Path(path)
@@ -66,13 +77,29 @@ class SimulationResult:
     @staticmethod
     def load(path) -> "SimulationResult":
         with np.load(path, allow_pickle=False) as data:
-            values = {f.name: data[f.name] for f in dc.fields(SimulationResult)}
-        for name in ("scenario_yaml", "controller"):
-            values[name] = str(values[name])
+            # (Logs written before the safety fields existed load with their defaults.)
+            values = {f.name: data[f.name] for f in dc.fields(SimulationResult)
+                      if f.name in data}
+        for name in ("scenario_yaml", "controller", "violations_json", "stop_reason"):
+            if name in values:
+                values[name] = str(values[name])
         for name in ("path_start_time", "path_end_time", "duration", "wall_time_s",
                      "realtime_factor"):
             values[name] = float(values[name])
+        if "partial" in values:
+            values["partial"] = bool(values["partial"])
         return SimulationResult(**values)
+
+
+class Interrupted(Exception):
+    """A run ended by a signal (interrupts.py); `result` is its partial log. A command of
+    several runs sets `variant` and `where` (which run it was)."""
+
+    def __init__(self, result: SimulationResult):
+        super().__init__(result.stop_reason)
+        self.result = result
+        self.variant = ""
+        self.where = ""
 
 
 def _progress(fraction: float, t: float, duration: float, wall: float) -> None:
@@ -92,26 +119,45 @@ def run_station(station: Station, duration: float, progress: bool = True,
                 before_run=None) -> SimulationResult:
     """Simulates a built station for `duration` seconds and collects its logs.
 
-    `before_run(simulator)` may adjust the simulator (e.g. start a Meshcat recording)."""
+    `before_run(simulator)` may adjust the simulator (e.g. start a Meshcat recording).
+    A safety stop (safety.py) ends the run early: the result is `partial` with the
+    violation as its `stop_reason`. SIGINT or SIGTERM under the command line's handlers
+    (interrupts.py) ends it at the next chunk and raises Interrupted with the partial result."""
     simulator = Simulator(station.diagram)
     context = simulator.get_mutable_context()
     if before_run is not None:
         before_run(simulator)
-    simulator.Initialize()
     start = time.perf_counter()
     shown = False
-    t = 0.0
-    while t < duration - 1e-12:
-        t = min(t + _CHUNK, duration)
-        simulator.AdvanceTo(t)
-        wall = time.perf_counter() - start
-        if progress and wall > _PROGRESS_AFTER:
-            _progress(t / duration, t, duration, wall)
-            shown = True
+    stop_reason, signal_name = "", None
+    with interrupts.deferred():
+        status = simulator.Initialize()
+        t = 0.0
+        while t < duration - 1e-12:
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                stop_reason = f"safety stop: {status.message()}"
+                break
+            signal_name = interrupts.requested()
+            if signal_name:
+                stop_reason = (f"interrupted by {signal_name} at t = {context.get_time():.3f} s "
+                               f"of {duration:.3f} s")
+                break
+            t = min(t + _CHUNK, duration)
+            status = simulator.AdvanceTo(t)
+            wall = time.perf_counter() - start
+            if progress and wall > _PROGRESS_AFTER:
+                _progress(t / duration, t, duration, wall)
+                shown = True
+        else:
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                stop_reason = f"safety stop: {status.message()}"
     wall = time.perf_counter() - start
     if shown and sys.stderr.isatty():
         sys.stderr.write("\n")
-    return _collect(station, context, wall, duration)
+    result = _collect(station, context, wall, context.get_time(), stop_reason)
+    if signal_name:
+        raise Interrupted(result)
+    return result
 
 
 def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
@@ -121,7 +167,8 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
     return run_station(station, scenario.duration if duration is None else duration, progress)
 
 
-def _collect(station: Station, context, wall: float, duration: float) -> SimulationResult:
+def _collect(station: Station, context, wall: float, duration: float,
+             stop_reason: str) -> SimulationResult:
 
     def log(name):
         logger = station.loggers[name]
@@ -147,6 +194,8 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
     p_des = desired[:, 0:3]
     coords_des = np.array([surface.coordinates(pi) for pi in p_des])
     scenario_yaml = yaml_dump_typed(station.scenario)
+    monitor = station.diagram.GetSubsystemByName("safety_monitor")
+    violations = monitor.violations(monitor.GetMyContextFromRoot(context))
     return SimulationResult(
         scenario_yaml=scenario_yaml, controller=type(station.controller).__name__,
         t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
@@ -162,4 +211,6 @@ def _collect(station: Station, context, wall: float, duration: float) -> Simulat
         torque_limits=station.limits["torque"], velocity_limits=station.limits["velocity"],
         path_start_time=station.trajectory.path_start_time,
         path_end_time=station.trajectory.end_time, duration=duration, wall_time_s=wall,
-        realtime_factor=duration / wall if wall > 0 else float("inf"))
+        realtime_factor=duration / wall if wall > 0 else float("inf"),
+        violations_json=json.dumps([v.as_dict() for v in violations]),
+        partial=bool(stop_reason), stop_reason=stop_reason)

@@ -67,6 +67,11 @@ def test_scenario_text_applies_on_top(tmp_path):
 
 def test_unreachable_path_is_reported_before_simulating():
     scenario = load_scenario(diagrams_dir() / "approach_flat.yaml",
-                             "path: !Hold {uv: [1.5, 0.0]}")
+                             "surface: !Plane {X_WS: {translation: [1.5, 0.0, 0.25]}}")
     with pytest.raises(ScenarioError, match="not reachable"):
         build_diagram(scenario)
+
+
+def test_path_off_the_table_is_reported_at_load():
+    with pytest.raises(ScenarioError, match="'path' leaves the surface"):
+        load_scenario(diagrams_dir() / "approach_flat.yaml", "path: !Hold {uv: [1.5, 0.0]}")
