@@ -88,4 +88,7 @@ def summary(result: SimulationResult) -> dict:
         "max_joint_speed_rad_s": float(np.abs(result.v).max()),
         "max_tcp_speed_m_s": float(np.linalg.norm(result.V_tcp[:, 3:], axis=1).max()),
         "max_jbar_condition": float(result.diagnostics[:, 0].max()),
+        "safety_violations": result.violations,
+        "partial": result.partial,
+        "stop_reason": result.stop_reason,
     }

@@ -525,8 +525,16 @@ def _check_node(node, schema, where: str, source: str) -> None:
                     raise ScenarioError(
                         f"{source}: '{where}' has the unknown tag !{node.tag}; allowed: "
                         + ", ".join(f"!{c.__name__}" for c in classes))
-                _check_node(node.value or {}, match[0], where, source)
+                if not isinstance(node.value, dict):
+                    raise ScenarioError(
+                        f"{source}: '{where}' !{node.tag} needs a mapping of its fields, e.g. "
+                        f"!{node.tag} {{}}; got {node.value!r}")
+                _check_node(node.value, match[0], where, source)
                 return
+            if node is None:
+                raise ScenarioError(
+                    f"{source}: '{where}' must not be null; write one of "
+                    + ", ".join(f"!{c.__name__} {{...}}" for c in classes))
             if len(classes) > 1 and node is not None:
                 raise ScenarioError(
                     f"{source}: '{where}' needs a tag to choose its kind, one of "
@@ -545,8 +553,6 @@ def _check_node(node, schema, where: str, source: str) -> None:
                             "are allowed")
     if dc.is_dataclass(schema) or hasattr(schema, "__fields__"):
         # Ours, or Drake's own config types (e.g. MultibodyPlantConfig).
-        if node is None and dc.is_dataclass(schema):
-            return
         if not isinstance(node, dict):
             raise ScenarioError(
                 f"{source}: '{where}' must be a mapping of {schema.__name__} fields, "
@@ -645,7 +651,7 @@ def _parse_text(text: str, source: str, defaults: Scenario, empty_ok: bool = Tru
         # A file's `variants` replace the defaults instead of adding to them.
         return yaml_load_typed(schema=Scenario, data=text, defaults=defaults,
                                allow_schema_with_no_yaml=True, retain_map_defaults=False)
-    except (RuntimeError, ValueError, TypeError) as e:
+    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as e:
         raise ScenarioError(f"{source}: {e}") from None
 
 

@@ -1,0 +1,43 @@
+"""Ctrl-C (SIGINT) or SIGTERM sent to a running `hfic run`: it stops within a second, keeps
+the log of what was simulated (marked partial), says where it stopped, exits 130, and prints
+no traceback."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hfic_drake.resources import diagrams_dir
+from hfic_drake.simulation import SimulationResult
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
+def test_signal_during_run_keeps_a_partial_log(sig, tmp_path):
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hfic_drake.cli", "run",
+         str(diagrams_dir() / "approach_flat.yaml"), "--duration", "60", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = process.stdout.readline()  # printed when the simulation starts
+        assert line.startswith("simulating"), line
+        time.sleep(1.5)
+        process.send_signal(sig)
+        sent = time.perf_counter()
+        code = process.wait(timeout=30)
+        elapsed = time.perf_counter() - sent
+    finally:
+        if process.poll() is None:
+            process.kill()
+    out, err = process.stdout.read(), process.stderr.read()
+    print(out, err, f"exit {code} {elapsed:.3f} s after {sig.name}", sep="\n")
+    assert code == 130
+    assert "Traceback" not in out + err
+    assert f"interrupted by {sig.name} at t = " in err
+    assert elapsed < 1.0
+    log = SimulationResult.load(tmp_path / "approach_flat.npz")
+    assert log.partial and sig.name in log.stop_reason
+    assert 0.0 < log.t[-1] < 60.0
+    assert 0.0 <= log.duration - log.t[-1] <= 1e-3 + 1e-9  # simulated time; last sample
+    assert len(log.t) == len(log.q) > 1
