@@ -156,7 +156,7 @@ def _plan_trajectory(scenario, dynamics, surface):
         p, R = trajectory.pose(t)
         try:
             q = solve_tcp_pose(dynamics, context, p, R, q)
-        except UnreachableError as e:
+        except (UnreachableError, FloatingPointError) as e:  # (an orientation error of pi)
             seed = "robot.q0_deg" if i == 0 else "the previous path point's"
             raise sc.ScenarioError(
                 f"'path' at t = {t:.3f} s: {e}, seeded from {seed} configuration; move "

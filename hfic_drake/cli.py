@@ -320,10 +320,10 @@ def _run(args) -> int:
     _report_violations(args.scenario, result)
     code = _safety_exit(args, {args.scenario: result})
     if args.meshcat:
-        print(f"Meshcat keeps serving the run at {meshcat.web_url()} (Ctrl-C to stop)",
-              flush=True)
-        try:
-            while True:  # (the handlers of interrupts.handled() raise KeyboardInterrupt)
+        try:  # (the handlers of interrupts.handled() raise KeyboardInterrupt)
+            print(f"Meshcat keeps serving the run at {meshcat.web_url()} (Ctrl-C to stop)",
+                  flush=True)
+            while True:
                 time.sleep(0.2)
         except KeyboardInterrupt:
             pass

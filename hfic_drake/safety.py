@@ -65,6 +65,13 @@ def exceedances(state: np.ndarray, torque: np.ndarray, wrench: np.ndarray,
                 limits: Limits) -> list[tuple[str, int, float, float, str]]:
     """The limits exceeded at one tick: (kind, joint, |value|, limit, unit) each. `state` is
     (q, qdot), `torque` the commanded joint torques, `wrench` [m; f] on the tool."""
+    speed = np.abs(state[NUM_JOINTS:])
+    force = float(np.linalg.norm(wrench[3:]))
+    # The usual tick, within every limit, in a few array operations (a NaN fails them all).
+    if (speed <= limits.velocity).all() and (np.abs(torque) <= limits.torque).all() and \
+            force <= limits.contact_force and np.isfinite(state).all() and \
+            np.isfinite(wrench).all():
+        return []
     for name, signal in (("state", state), ("commanded torque", torque),
                          ("contact wrench", wrench)):
         bad = np.flatnonzero(~np.isfinite(signal))
@@ -72,14 +79,12 @@ def exceedances(state: np.ndarray, torque: np.ndarray, wrench: np.ndarray,
             joint = int(bad[0] % NUM_JOINTS) + 1 if name != "contact wrench" else 0
             return [(f"non-finite {name}", joint, float("nan"), float("nan"), "")]
     out = []
-    speed = np.abs(state[NUM_JOINTS:])
     for i in np.flatnonzero(speed > limits.velocity):
         out.append(("speed", int(i) + 1, float(speed[i]), float(limits.velocity[i]),
                     "rad/s"))
     for i in np.flatnonzero(np.abs(torque) > limits.torque):
         out.append(("commanded torque", int(i) + 1, float(abs(torque[i])),
                     float(limits.torque[i]), "Nm"))
-    force = float(np.linalg.norm(wrench[3:]))
     if force > limits.contact_force:
         out.append(("contact force", 0, force, limits.contact_force, "N"))
     return out

@@ -454,12 +454,18 @@ def _is_number(node) -> bool:
     return not isinstance(node, bool) and isinstance(node, (int, float))
 
 
+def _short(value, width: int = 80) -> str:
+    """repr of a (possibly huge) YAML value for a message."""
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 5] + " ...]"
+
+
 def _check_numbers(node, where: str, source: str, length: int | None = None) -> None:
     """`node` is a list of `length` finite numbers (a pose's vectors)."""
     if not isinstance(node, list) or not all(_is_number(x) for x in node) or \
             (length is not None and len(node) != length):
         raise ScenarioError(f"{source}: '{where}' must be a list of {length} numbers, "
-                            f"got {node!r}")
+                            f"got {_short(node)}")
     for i, x in enumerate(node):
         if not math.isfinite(x):
             raise ScenarioError(f"{source}: '{where}[{i}]' = {x!r} must be finite")
@@ -473,13 +479,13 @@ def _check_transform(node, where: str, source: str) -> None:
     """A deterministic pose in the world: `translation` (3 numbers) and a `rotation` tag."""
     if not isinstance(node, dict):
         raise ScenarioError(f"{source}: '{where}' must be a mapping with translation and "
-                            f"rotation, got {node!r}")
+                            f"rotation, got {_short(node)}")
     for key, value in node.items():
         path = f"{where}.{key}"
         if key == "base_frame":
             if value not in (None, "world"):
-                raise ScenarioError(f"{source}: '{path}' = {value!r}: poses are in the world "
-                                    "frame; omit base_frame or write 'world'")
+                raise ScenarioError(f"{source}: '{path}' = {_short(value)}: poses are in the "
+                                    "world frame; omit base_frame or write 'world'")
         elif key == "translation":
             if isinstance(value, _Tagged):
                 raise ScenarioError(f"{source}: '{path}' !{value.tag}: random poses are not "
@@ -496,7 +502,7 @@ def _check_transform(node, where: str, source: str) -> None:
                 raise ScenarioError(
                     f"{source}: '{path}' !{value.tag} takes exactly: "
                     + (", ".join(sorted(_ROTATION_KEYS[value.tag])) or "nothing")
-                    + f"; got {fields!r}")
+                    + f"; got {_short(fields)}")
             if "deg" in fields:
                 _check_numbers(fields["deg"], f"{path}.deg", source, 3)
             if "axis" in fields:
@@ -528,7 +534,7 @@ def _check_node(node, schema, where: str, source: str) -> None:
                 if not isinstance(node.value, dict):
                     raise ScenarioError(
                         f"{source}: '{where}' !{node.tag} needs a mapping of its fields, e.g. "
-                        f"!{node.tag} {{}}; got {node.value!r}")
+                        f"!{node.tag} {{}}; got {_short(node.value)}")
                 _check_node(node.value, match[0], where, source)
                 return
             if node is None:
@@ -556,7 +562,7 @@ def _check_node(node, schema, where: str, source: str) -> None:
         if not isinstance(node, dict):
             raise ScenarioError(
                 f"{source}: '{where}' must be a mapping of {schema.__name__} fields, "
-                f"got {node!r}")
+                f"got {_short(node)}")
         if dc.is_dataclass(schema):
             hints = typing.get_type_hints(schema)
             fields = {f.name: hints[f.name] for f in dc.fields(schema)}
@@ -572,34 +578,35 @@ def _check_node(node, schema, where: str, source: str) -> None:
         return
     if origin is dict:
         if not isinstance(node, dict):
-            raise ScenarioError(f"{source}: '{where}' must be a mapping, got {node!r}")
+            raise ScenarioError(f"{source}: '{where}' must be a mapping, got {_short(node)}")
         for key, item in node.items():
             _check_node(key, args[0], f"{where} key", source)
             _check_node(item, args[1], f"{where}.{key}", source)
         return
     if origin is list:
         if not isinstance(node, list):
-            raise ScenarioError(f"{source}: '{where}' must be a list, got {node!r}")
+            raise ScenarioError(f"{source}: '{where}' must be a list, got {_short(node)}")
         for i, item in enumerate(node):
             _check_node(item, args[0], f"{where}[{i}]", source)
         return
     if schema is bool:
         if not isinstance(node, bool):
-            raise ScenarioError(f"{source}: '{where}' must be true or false, got {node!r}")
+            raise ScenarioError(
+                f"{source}: '{where}' must be true or false, got {_short(node)}")
         return
     if schema is float:
         # YAML 1.1 reads 1e5 (no dot) as a string; Drake's parser reads it as the number.
         if not (_is_number(node) or (isinstance(node, str) and _NUMBER.fullmatch(node))):
-            raise ScenarioError(f"{source}: '{where}' must be a number, got {node!r} (write "
-                                "e.g. 1.5, 1.0e5 or 100000)")
+            raise ScenarioError(f"{source}: '{where}' must be a number, got {_short(node)} "
+                                "(write e.g. 1.5, 1.0e5 or 100000)")
         return
     if schema is int:
         if isinstance(node, bool) or not isinstance(node, int):
-            raise ScenarioError(f"{source}: '{where}' must be an integer, got {node!r}")
+            raise ScenarioError(f"{source}: '{where}' must be an integer, got {_short(node)}")
         return
     if schema is str:
         if not isinstance(node, str):
-            raise ScenarioError(f"{source}: '{where}' must be a string, got {node!r}")
+            raise ScenarioError(f"{source}: '{where}' must be a string, got {_short(node)}")
         return
 
 
