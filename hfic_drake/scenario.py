@@ -671,6 +671,8 @@ def apply_scenario_text(scenario: Scenario, text: str, source: str) -> Scenario:
 
 def read_scenario_file(path: Path) -> str:
     """The text of a scenario file, or a ScenarioError saying why it is not one."""
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a folder, not a scenario file")
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
     size = path.stat().st_size

@@ -23,6 +23,7 @@ def _text(yaml_text: str, command: str = "run", scenario: str = FLAT) -> list:
 BAD_INPUTS = {
     # Files.
     "missing_file": (("file", None, []), "no such scenario file"),
+    "scenario_is_a_folder": (["run", str(diagrams_dir())], "is a folder, not a scenario file"),
     "empty_file": (("file", "", []), "the file is empty"),
     "comments_only": (("file", "# nothing here\n", []), "the file is empty"),
     "binary_file": (("file", bytes(range(256)), []), "not a text file"),

@@ -2,11 +2,13 @@
 the log of what was simulated (marked partial), says where it stopped, exits 130, and prints
 no traceback."""
 
+import dataclasses as dc
 import signal
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from hfic_drake.resources import diagrams_dir
@@ -41,3 +43,17 @@ def test_signal_during_run_keeps_a_partial_log(sig, tmp_path):
     assert 0.0 < log.t[-1] < 60.0
     assert 0.0 <= log.duration - log.t[-1] <= 1e-3 + 1e-9  # simulated time; last sample
     assert len(log.t) == len(log.q) > 1
+
+
+def test_a_log_written_before_the_partial_fields_loads_as_complete(tmp_path):
+    fields = {f.name: np.zeros(2) for f in dc.fields(SimulationResult)}
+    fields.update(scenario_yaml="{}", controller="X", path_start_time=0.0, path_end_time=0.0,
+                  duration=0.0, wall_time_s=0.0, realtime_factor=0.0, violations_json="[]",
+                  partial=False, stop_reason="")
+    path = SimulationResult(**fields).save(tmp_path / "new.npz")
+    with np.load(path) as data:  # the same log without the fields of a partial run
+        old = {k: data[k] for k in data if k not in ("violations_json", "partial",
+                                                     "stop_reason")}
+    np.savez_compressed(tmp_path / "old.npz", **old)
+    loaded = SimulationResult.load(tmp_path / "old.npz")
+    assert loaded.partial is False and loaded.stop_reason == "" and loaded.violations == []
