@@ -133,7 +133,7 @@ def _write(path, text: str) -> None:
 def _load(args):
     outputs = [("--out", args.out, True), ("--json", args.json, False),
                ("--graphviz", getattr(args, "graphviz", None), False),
-               ("--html", args.html if hasattr(args, "html") else None,
+               ("--html", getattr(args, "html", None),
                 args.command == "compare")]
     for flag, value, folder in outputs:
         _check_output(flag, value, folder)
