@@ -16,22 +16,29 @@ from .builder import build_diagram
 from .executor import gather, scenario_from_text, simulate_text, total_threads
 from .metrics import comparison_metrics
 from .scenario import Scenario, ScenarioError, apply_scenario_text, dump_scenario
-from .simulation import SimulationResult, run_station, simulate
+from .simulation import Interrupted, SimulationResult, run_station, simulate
 
 
 def variant_scenario(scenario: Scenario, name: str, overrides: dict | None = None,
                      source: str | None = None) -> Scenario:
     """The scenario of one variant, then the dotted `overrides` (e.g. {"speed_scale": 2.0},
-    see overrides.with_overrides) on top, validated; errors name `source`."""
+    see overrides.with_overrides) on top, validated; errors name `source` (default: the
+    variant)."""
     from .overrides import with_overrides
 
     if name not in scenario.variants:
         raise ScenarioError(f"variants: no variant '{name}'; the scenario has: "
                             + ", ".join(scenario.variants))
-    variant = apply_scenario_text(scenario, scenario.variants[name], f"variants.{name}")
+    variant = apply_scenario_text(scenario, scenario.variants[name],
+                                  source or f"variants.{name}")
     if not overrides:
         return variant
     return with_overrides(variant, overrides, source or f"variants.{name}")
+
+
+def _in_run(error: Interrupted, variant: str, where: str) -> Interrupted:
+    error.variant, error.where = variant, where
+    return error
 
 
 def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
@@ -51,13 +58,18 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     for name in names:
         log(f"running variant '{name}' ...")
         variant = variant_scenario(scenario, name)
-        if html_dir is None:
-            result = simulate(variant, progress=progress)
-        else:
-            meshcat = visualization.start_meshcat(port=0)
-            station = build_diagram(variant, meshcat=meshcat)
-            result = run_station(station, variant.duration, progress,
-                                 before_run=visualization.recording_hook(meshcat))
+        try:
+            if html_dir is None:
+                result = simulate(variant, progress=progress)
+            else:
+                meshcat = visualization.start_meshcat(port=0)
+                station = build_diagram(variant, meshcat=meshcat)
+                result = run_station(station, variant.duration, progress,
+                                     before_run=visualization.recording_hook(meshcat))
+        except Interrupted as e:
+            raise _in_run(e, name, f"variant '{name}'; done: {', '.join(runs) or 'none'}") \
+                from None
+        if html_dir is not None:
             page = Path(html_dir) / f"{name}.html"
             page.parent.mkdir(parents=True, exist_ok=True)
             size = visualization.record_to_html(meshcat, page)
@@ -85,14 +97,21 @@ def _fails(metrics: dict) -> str | None:
     """Why a run ends the search: contact loss (what is searched for) before saturation."""
     if metrics["contact_loss_count"] > 0:
         return "contact loss"
-    if metrics["torque_saturation_time_s"] > 0.0 or metrics["velocity_saturation_time_s"] > 0.0:
+    # A run ended by a safety limit (safety.on_limit: stop) is over the limits too.
+    if (metrics["torque_saturation_time_s"] > 0.0 or metrics["velocity_saturation_time_s"] > 0.0
+            or metrics["safety_stop"]):
         return "actuator limit"
     return None
 
 
+def metrics_of_run(result: SimulationResult) -> dict:
+    """The comparison metrics of a run, and whether a safety stop ended it early."""
+    return {**comparison_metrics(result), "safety_stop": result.partial}
+
+
 def metrics_of_text(scenario_yaml: str) -> dict:
     """Task: the comparison metrics of one run (the logs stay in the worker)."""
-    return comparison_metrics(simulate_text(scenario_yaml))
+    return metrics_of_run(simulate_text(scenario_yaml))
 
 
 def speed_limit(scenario: Scenario, name: str, low: float, high: float, iterations: int,
@@ -117,8 +136,14 @@ def speed_limits(scenario: Scenario, names: list[str], low: float, high: float,
         texts = [dump_scenario(variant_scenario(scenario, n, {"speed_scale": scale}))
                  for n, scale in probes]
         if client is None:
-            all_metrics = [comparison_metrics(simulate(scenario_from_text(t),
-                                                       progress=progress)) for t in texts]
+            all_metrics = []
+            for (n, scale), text in zip(probes, texts):
+                try:
+                    all_metrics.append(metrics_of_run(simulate(scenario_from_text(text),
+                                                               progress=progress)))
+                except Interrupted as e:
+                    raise _in_run(e, n, f"variant '{n}' at speed_scale {scale:.4f}") \
+                        from None
         else:
             all_metrics = gather(client, client.map(metrics_of_text, texts, pure=False),
                                  stop)
