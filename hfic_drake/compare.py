@@ -16,21 +16,28 @@ from .metrics import comparison_metrics
 from .overrides import with_overrides
 from .scenario import (Scenario, ScenarioError, apply_scenario_text, dump_scenario,
                        path_start_time)
-from .simulation import SimulationResult, run_station, simulate
+from .simulation import Interrupted, SimulationResult, run_station, simulate
 from .speed_study import SpeedCurve
 
 
 def variant_scenario(scenario: Scenario, name: str, overrides: dict | None = None,
                      source: str | None = None) -> Scenario:
     """The scenario of one variant, then the dotted `overrides` (e.g. {"speed_scale": 2.0},
-    see overrides.with_overrides) on top, validated; errors name `source`."""
+    see overrides.with_overrides) on top, validated; errors name `source` (default: the
+    variant)."""
     if name not in scenario.variants:
         raise ScenarioError(f"variants: no variant '{name}'; the scenario has: "
                             + ", ".join(scenario.variants))
-    variant = apply_scenario_text(scenario, scenario.variants[name], f"variants.{name}")
+    variant = apply_scenario_text(scenario, scenario.variants[name],
+                                  source or f"variants.{name}")
     if not overrides:
         return variant
     return with_overrides(variant, overrides, source or f"variants.{name}")
+
+
+def _in_run(error: Interrupted, variant: str, where: str) -> Interrupted:
+    error.variant, error.where = variant, where
+    return error
 
 
 def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
@@ -50,13 +57,18 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     for name in names:
         log(f"running variant '{name}' ...")
         variant = variant_scenario(scenario, name)
-        if html_dir is None:
-            result = simulate(variant, progress=progress)
-        else:
-            meshcat = visualization.start_meshcat(port=0)
-            station = build_diagram(variant, meshcat=meshcat)
-            result = run_station(station, variant.duration, progress,
-                                 before_run=visualization.recording_hook(meshcat))
+        try:
+            if html_dir is None:
+                result = simulate(variant, progress=progress)
+            else:
+                meshcat = visualization.start_meshcat(port=0)
+                station = build_diagram(variant, meshcat=meshcat)
+                result = run_station(station, variant.duration, progress,
+                                     before_run=visualization.recording_hook(meshcat))
+        except Interrupted as e:
+            raise _in_run(e, name, f"variant '{name}'; done: {', '.join(runs) or 'none'}") \
+                from None
+        if html_dir is not None:
             page = Path(html_dir) / f"{name}.html"
             page.parent.mkdir(parents=True, exist_ok=True)
             size = visualization.record_to_html(meshcat, page)
@@ -65,9 +77,19 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     return runs
 
 
+def metrics_of_run(result: SimulationResult) -> dict:
+    """The comparison metrics of a run; one that the safety reflex stopped (safety.on_limit:
+    stop) left the robot's envelope, whatever its log shows."""
+    metrics = comparison_metrics(result)
+    if result.partial:
+        metrics["within_envelope"] = False
+        metrics["envelope_violation"] = result.stop_reason
+    return metrics
+
+
 def metrics_of_text(scenario_yaml: str) -> dict:
     """Task: the comparison metrics of one run (the logs stay in the worker)."""
-    return comparison_metrics(simulate_text(scenario_yaml))
+    return metrics_of_run(simulate_text(scenario_yaml))
 
 
 def covering_duration(scenario: Scenario, speed_scale: float) -> float:
@@ -94,8 +116,13 @@ def speed_curves(scenario: Scenario, names: list[str], scales: list[float],
     log(f"running {len(texts)} runs ({len(names)} variants x {len(scales)} speed scales)"
         + (f" on {total_threads(client)} Dask workers ..." if client else " ..."))
     if client is None:
-        metrics = [comparison_metrics(simulate(scenario_from_text(t), progress=progress))
-                   for t in texts]
+        metrics = []
+        for (n, scale), text in zip(probes, texts):
+            try:
+                metrics.append(metrics_of_run(simulate(scenario_from_text(text),
+                                                       progress=progress)))
+            except Interrupted as e:
+                raise _in_run(e, n, f"variant '{n}' at speed_scale {scale:.4f}") from None
     else:
         metrics = gather(client, client.map(metrics_of_text, texts, pure=False), stop)
     return {n: SpeedCurve(n, scales, [m for (pn, _), m in zip(probes, metrics) if pn == n])

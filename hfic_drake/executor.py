@@ -50,7 +50,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
             Client(cluster) as client:
         try:
             yield client
-        except Interrupted:
+        except TasksInterrupted:
             # A run inside Simulator.AdvanceTo cannot be cancelled, and a graceful close
             # waits for it: end the worker processes this command started.
             for nanny in cluster.workers.values():
@@ -87,7 +87,7 @@ def simulate_text(scenario_yaml: str):
     return simulate(scenario_from_text(scenario_yaml), progress=False)
 
 
-class Interrupted(Exception):
+class TasksInterrupted(Exception):
     """SIGINT or SIGTERM arrived while tasks were running."""
 
 
@@ -110,15 +110,15 @@ def stop_on_signals():
 
 def gather(client, futures: list, stop: threading.Event | None = None,
            poll: float = 0.2) -> list:
-    """The futures' results in order; raises Interrupted (after cancelling them) as soon as
-    `stop` is set."""
+    """The futures' results in order; raises TasksInterrupted (after cancelling them) as
+    soon as `stop` is set."""
     from distributed import wait
 
     pending = set(futures)
     while pending:
         if stop is not None and stop.is_set():
             client.cancel(futures)
-            raise Interrupted()
+            raise TasksInterrupted()
         try:
             pending = wait(pending, timeout=poll, return_when="FIRST_COMPLETED").not_done
         except TimeoutError:
