@@ -27,7 +27,8 @@ def test_simulation_1():
     """Ideal setting: the hybrid error is below 2 % of F_des and 10x below the conventional
     one; qdot = 0 in the last term of (19) is measurably worse."""
     m = run("sim1_circle_flat", "path: !Circle {radius: 0.08, peak_speed: 0.55, "
-                                "revolutions: 1.0, ramp_time: 0.4}\nduration: 3.6")
+                                "revolutions: 1.0, ramp_time: 0.4}\nduration: 3.6",
+            ["hybrid", "conventional", "hybrid_no_velocity_term"])
     hybrid = m["hybrid"]["force_rms_error_N"]
     assert m["hybrid"]["peak_tcp_speed_m_s"] > 0.5
     assert hybrid < 0.02 * 10.0
@@ -37,7 +38,8 @@ def test_simulation_1():
 
 def test_experiment_1():
     """Figure-eight at >= 0.5 m/s peak TCP speed, realistic robot: hybrid beats conventional."""
-    m = run("exp1_figure_eight_flat", "duration: 4.2")  # the first half of the eight
+    m = run("exp1_figure_eight_flat", "duration: 4.2",  # the first half of the eight
+            ["hybrid", "conventional"])
     assert m["hybrid"]["peak_tcp_speed_m_s"] >= 0.5
     assert m["hybrid"]["force_rms_error_N"] < m["conventional"]["force_rms_error_N"]
     assert m["hybrid"]["contact_loss_count"] == 0
@@ -46,7 +48,8 @@ def test_experiment_1():
 def test_experiment_2():
     """Force-feedback gains reduce the conventional error; the hybrid one is lower than the
     conventional one in both settings."""
-    m = run("exp2_arc_flat")
+    m = run("exp2_arc_flat", variants=["hybrid", "hybrid_pi", "conventional",
+                                         "conventional_pi"])
     assert m["hybrid"]["peak_tcp_speed_m_s"] >= 0.45
     assert m["conventional_pi"]["force_rms_error_N"] < m["conventional"]["force_rms_error_N"]
     assert m["hybrid"]["force_rms_error_N"] < m["conventional"]["force_rms_error_N"]
