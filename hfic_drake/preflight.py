@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder as CylinderShape, SceneGraph
+from pydrake.geometry import Box, Cylinder as CylinderShape, HalfSpace, Role, SceneGraph
 from pydrake.multibody.parsing import PackageMap
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
@@ -29,7 +29,7 @@ from .task_space import compute_task_space
 from .trajectories import make_path
 
 # The geometry each surface tag describes (builder.SURFACE_GEOMETRY of the model file).
-_SHAPES = {sc.Plane: Box, sc.Cylinder: CylinderShape}
+_SHAPES = {sc.Plane: (Box, HalfSpace), sc.Cylinder: CylinderShape}
 _PATH_SAMPLES = 2000  # points of the path checked against the surface's extent
 
 
@@ -53,14 +53,22 @@ def _arm(arm_model: str, tool_model: str) -> tuple[ArmDynamics, dict]:
 
 @functools.lru_cache(maxsize=8)
 def _surface_geometry(model: str):
-    """(shape, X_BG) of the model's `surface` collision geometry in its body frame."""
+    """(shape, X_BG, top) of the model's `surface` collision geometry in its body frame;
+    `top` is the (width, depth) of a plane's extent: its box, or for a half-space the box
+    of the body's visual (a half-space has none of its own; None if there is no one box)."""
     from .builder import _add_surface  # (the builder's own reading of a surface model)
 
     plant, scene_graph = MultibodyPlant(0.0), SceneGraph()
     plant.RegisterAsSourceForSceneGraph(scene_graph)
-    _, geometry = _add_surface(plant, scene_graph, sc.Plane(model=model))
+    instance, geometry = _add_surface(plant, scene_graph, sc.Plane(model=model))
     inspector = scene_graph.model_inspector()
-    return inspector.GetShape(geometry), inspector.GetPoseInFrame(geometry)
+    shape = inspector.GetShape(geometry)
+    boxes = [shape] if isinstance(shape, Box) else [
+        inspector.GetShape(g) for g in inspector.GetGeometries(
+            inspector.GetFrameId(geometry), Role.kIllustration)
+        if isinstance(inspector.GetShape(g), Box)]
+    top = (boxes[0].width(), boxes[0].depth()) if len(boxes) == 1 else None
+    return shape, inspector.GetPoseInFrame(geometry), top
 
 
 def _models(s: sc.Scenario, source: str):
@@ -76,12 +84,12 @@ def _models(s: sc.Scenario, source: str):
                                f"({robot.arm_model}, {robot.tool_model}) do not make the "
                                f"arm with its tool: {e}") from None
     try:
-        shape, X_BG = _surface_geometry(s.surface.model)
+        shape, X_BG, top = _surface_geometry(s.surface.model)
     except (RuntimeError, ValueError) as e:
         raise sc.ScenarioError(f"{source}: 'surface.model' = {s.surface.model!r} is not a "
                                f"surface model (one link with a collision geometry named "
                                f"'surface'): {e}") from None
-    return dynamics, limits, shape, X_BG
+    return dynamics, limits, shape, X_BG, top
 
 
 def _check_plant_config(s: sc.Scenario, source: str) -> None:
@@ -112,8 +120,9 @@ def _surface(s: sc.Scenario, shape, X_BG, source: str):
         raise sc.ScenarioError(
             f"{source}: 'surface' is !{tag} but the 'surface' geometry of {spec.model} is a "
             f"{type(shape).__name__}; " + (f"write !{fits[0]}" if fits else
-                                            "use a model with a box or a cylinder"))
-    surface = surface_from_shape(shape, spec.X_WS.GetDeterministicValue() @ X_BG)
+                                            "use a model with a box, a plane or a cylinder"))
+    X_WB = spec.X_WS.GetDeterministicValue()  # (as the builder poses it)
+    surface = surface_from_shape(shape, X_WB @ X_BG, X_WB.rotation().matrix())
     if isinstance(spec, sc.Plane):
         normal = surface.frame(surface.point(0.0, 0.0))[:, 2]
         if normal[2] < 0.0:
@@ -124,7 +133,7 @@ def _surface(s: sc.Scenario, shape, X_BG, source: str):
     return surface
 
 
-def _check_path(s: sc.Scenario, surface, shape, source: str) -> None:
+def _check_path(s: sc.Scenario, surface, shape, top, source: str) -> None:
     """Every point of the path (the approach ends at its start) lies on the surface."""
     try:
         path = make_path(s.path, surface, s.speed_scale)
@@ -132,8 +141,10 @@ def _check_path(s: sc.Scenario, surface, shape, source: str) -> None:
         raise sc.ScenarioError(f"{source}: {e}") from None
     times = np.linspace(0.0, path.duration, _PATH_SAMPLES if path.duration > 0 else 1)
     uv = np.array([path.uv(t) for t in times])
-    if isinstance(shape, Box):
-        half = np.array([shape.width(), shape.depth()]) / 2.0
+    if isinstance(shape, (Box, HalfSpace)):
+        if top is None:
+            return  # a plane without a box: no edges to stay inside
+        half = np.array(top) / 2.0
         limit = f"|u| <= {half[0]} m and |v| <= {half[1]} m (the table's top)"
     else:
         half = np.array([shape.length() / 2.0, math.inf])
@@ -172,9 +183,9 @@ def _check_nullspace(s: sc.Scenario, dynamics: ArmDynamics, surface, q0: np.ndar
 
 def check_models(s: sc.Scenario, source: str = "scenario") -> None:
     """Checks `s` (already range-checked by validate_scenario) against its model files."""
-    dynamics, limits, shape, X_BG = _models(s, source)
+    dynamics, limits, shape, X_BG, top = _models(s, source)
     _check_plant_config(s, source)
     q0 = _check_q0(s, limits, source)
     surface = _surface(s, shape, X_BG, source)
-    _check_path(s, surface, shape, source)
+    _check_path(s, surface, shape, top, source)
     _check_nullspace(s, dynamics, surface, q0, source)
