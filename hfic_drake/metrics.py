@@ -126,6 +126,17 @@ def envelope_violation(torque_saturation_time: float, velocity_saturation_time: 
                                                ("torque", torque_saturation_time)) if time > 0.0)
 
 
+# The keys of comparison_metrics, in its order (the columns of a sweep's table).
+COMPARISON_KEYS = (
+    "force_rms_error_N", "force_max_error_N", "force_mean_error_N", "desired_force_min_N",
+    "desired_force_max_N", "desired_force_mean_N", "min_force_N", "contact_loss_count",
+    "contact_loss_time_s", "lift_off_count", "reimpact_count", "max_reimpact_force_N",
+    "activation_fallback_count", "max_penetration_m", "max_lift_off_m", "tracking_rms_error_m",
+    "tracking_max_error_m", "peak_tcp_speed_m_s", "peak_tcp_angular_speed_rad_s",
+    "peak_joint_speed_norm_rad_s", "torque_saturation_time_s", "velocity_saturation_time_s",
+    "within_envelope", "envelope_violation")
+
+
 def comparison_metrics(result: SimulationResult, mask: np.ndarray | None = None) -> dict:
     """The metrics of `hfic compare` over `mask` (default: the path phase, after blending);
     keys documented in the README."""

@@ -84,10 +84,10 @@ def run_key(scenario_yaml: str, variant: str) -> str:
 
 
 def metric_names() -> list[str]:
-    """The keys of `comparison_metrics`, in the table's order."""
-    from .cli import COMPARISON_ROWS
+    """The keys of `comparison_metrics`, in its order."""
+    from .metrics import COMPARISON_KEYS
 
-    return [key for key, _, _ in COMPARISON_ROWS]
+    return list(COMPARISON_KEYS)
 
 
 class _Loader(yaml.SafeLoader):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hfic_drake.cli import format_comparison
-from hfic_drake.metrics import (ENVELOPE_MARK, LOSS_ENTER_N, LOSS_EXIT_N, comparison_metrics,
+from hfic_drake.metrics import (COMPARISON_KEYS, ENVELOPE_MARK, LOSS_ENTER_N, LOSS_EXIT_N, comparison_metrics,
                                 contact_loss_phases, hysteresis_spans)
 from hfic_drake.simulation import SimulationResult
 
@@ -45,6 +45,10 @@ def pressing_with(dips: dict[tuple[int, int], float], n=400) -> np.ndarray:
     for (a, b), value in dips.items():
         force[a:b] = value
     return force
+
+
+def test_the_metrics_keys_are_the_documented_ones_in_order():
+    assert tuple(comparison_metrics(synthetic(pressing_with({})))) == COMPARISON_KEYS
 
 
 def test_a_one_millisecond_dip_is_no_loss_phase():
