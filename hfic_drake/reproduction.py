@@ -435,6 +435,30 @@ def render(results: Path = RESULTS) -> str:
     return "\n".join(lines)
 
 
+README = ROOT / "README.md"
+_RESULTS_BLOCK = ("<!-- results:start -->\n", "<!-- results:end -->\n")
+
+
+def render_summary(results: Path = RESULTS) -> str:
+    """The README's results block: every claim with its verdict and what we measure."""
+    tables = stored_tables(results)
+    lines = ["| claim of the seed | holds | what we measure |", "|---|---|---|"]
+    for claim in claims(tables):
+        lines.append(f"| {claim.claim} | {'yes' if claim.holds(tables) else '**no**'} | "
+                     f"{claim.measured.replace('|', chr(92) + '|')} |")
+    failing = [c for c in claims(tables) if not c.holds(tables)]
+    lines += ["", f"{len(failing)} of {len(lines) - 2} claims do not hold in our simulation"
+              + (": " + "; ".join(f"{c.claim.split(':')[0]}: {c.why_not}" for c in failing)
+                 if failing else "") + ". Details, the speed curves, the sensitivity study "
+              "and the tuning of the force loops: `REPRODUCTION.md`."]
+    return "\n".join(lines) + "\n"
+
+
+def readme_with_summary(text: str, summary: str) -> str:
+    start, end = text.index(_RESULTS_BLOCK[0]), text.index(_RESULTS_BLOCK[1])
+    return text[:start + len(_RESULTS_BLOCK[0])] + summary + text[end:]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tune", action="store_true", help="run the PI tuning sweeps (slow)")
@@ -449,14 +473,17 @@ def main(argv=None) -> int:
     if args.run:
         run_all(workers=args.workers)
     text = render()
+    readme = readme_with_summary(README.read_text(), render_summary())
     if args.check:
-        if DOCUMENT.read_text() != text + "\n":
-            print(f"{DOCUMENT} is out of date: run python -m hfic_drake.reproduction",
+        stale = [p for p, t in ((DOCUMENT, text + "\n"), (README, readme))
+                 if p.read_text() != t]
+        for path in stale:
+            print(f"{path} is out of date: run python -m hfic_drake.reproduction",
                   file=sys.stderr)
-            return 1
-        return 0
+        return 1 if stale else 0
     DOCUMENT.write_text(text + "\n")
-    print(f"wrote {DOCUMENT}")
+    README.write_text(readme)
+    print(f"wrote {DOCUMENT} and the results of {README}")
     return 0
 
 

@@ -7,5 +7,5 @@
 scenario: ../exp3_cylinder_fast.yaml
 variants: [conventional_pi]
 grid:
-  controller.kp: [0.0, 0.3, 1.0]        # K_fp [-]
-  controller.ki: [0.0, 10.0, 30.0]      # K_fi [1/s]
+  controller.kp: [0.0, 0.3, 1.0, 3.0]        # K_fp [-]
+  controller.ki: [0.0, 10.0, 30.0, 100.0]    # K_fi [1/s]

@@ -6,5 +6,5 @@
 scenario: ../exp3_cylinder_fast.yaml
 variants: [hybrid_pi]
 grid:
-  controller.force_pi.kp: [0.0, 0.3, 1.0]   # [-]
-  controller.force_pi.ki: [0.0, 10.0, 30.0] # [1/s]
+  controller.force_pi.kp: [0.0, 0.3, 1.0, 3.0]      # [-]
+  controller.force_pi.ki: [0.0, 10.0, 30.0, 100.0]  # [1/s]
