@@ -24,6 +24,15 @@ from .simulation import SimulationResult  # noqa: E402
 _LINE_STYLES = ["-", "--", "-.", ":"]
 
 
+def _save(fig, title: str, path) -> Path:
+    fig.suptitle(title)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def scenario_figure(runs: dict[str, SimulationResult], scenario, title: str, path) -> Path:
     """`comparison_figure` with the surface coordinates of `scenario`'s surface: (x, y) in
     metres on the table, (x [m], beta [rad]) on the cylinder."""
@@ -93,12 +102,7 @@ def comparison_figure(runs: dict[str, SimulationResult], title: str, path,
     for ax in axes.flat:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-    fig.suptitle(title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, title, path)
 
 
 def speed_curves_figure(curves: dict, title: str, path) -> Path:
@@ -138,9 +142,4 @@ def speed_curves_figure(curves: dict, title: str, path) -> Path:
         ax.set_xlabel("speed scale")
         ax.grid(alpha=0.3)
     axes.flat[0].legend(fontsize=7, loc="best")
-    fig.suptitle(title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, title, path)
