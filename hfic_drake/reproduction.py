@@ -2,6 +2,7 @@
 
     python -m hfic_drake.reproduction --tune    # the baselines' PI tuning sweeps (recorded)
     python -m hfic_drake.reproduction --run     # simulate everything, then write the document
+    python -m hfic_drake.reproduction --run --only exp2_arc_flat   # one scenario file
     python -m hfic_drake.reproduction           # rewrite REPRODUCTION.md from stored results
     python -m hfic_drake.reproduction --check   # fail if REPRODUCTION.md is not what they give
 
@@ -44,10 +45,16 @@ SPEED_SCALES = (0.5, 0.75, 1.0, 1.1, 1.25)
 SENSITIVITY = "exp3_sensitivity"
 SENSITIVITY_SCALES = (0.6, 0.8, 1.0, 1.1)
 # The PI tuning sweeps (diagrams/sweeps/<name>.yaml): scenario file and variant they tune.
-TUNING = {"exp2_conventional_pi_tuning": ("exp2_arc_flat", "conventional_pi"),
+TUNING = {"sim1_conventional_pi_tuning": ("sim1_circle_flat", "conventional_pi"),
+          "sim1_hybrid_pi_tuning": ("sim1_circle_flat", "hybrid_pi"),
+          "exp1_conventional_pi_tuning": ("exp1_figure_eight_flat", "conventional_pi"),
+          "exp1_hybrid_pi_tuning": ("exp1_figure_eight_flat", "hybrid_pi"),
+          "exp2_conventional_pi_tuning": ("exp2_arc_flat", "conventional_pi"),
           "exp2_hybrid_pi_tuning": ("exp2_arc_flat", "hybrid_pi"),
           "exp3_conventional_pi_tuning": ("exp3_cylinder_fast", "conventional_pi"),
-          "exp3_hybrid_pi_tuning": ("exp3_cylinder_fast", "hybrid_pi")}
+          "exp3_hybrid_pi_tuning": ("exp3_cylinder_fast", "hybrid_pi"),
+          "exp4_conventional_pi_tuning": ("exp4_cylinder_variable_force", "conventional_pi"),
+          "exp4_hybrid_pi_tuning": ("exp4_cylinder_variable_force", "hybrid_pi")}
 TUNING_METRIC = "force_rms_error_N"
 REFERENCE_RUN = ("sim1_circle_flat", "hybrid", 0.5)  # scenario, variant, duration [s]
 REFERENCE_LOGS = ("t", "q", "v", "tau_applied", "normal_force")
@@ -83,12 +90,15 @@ def _write_curves(curves: dict[str, SpeedCurve], name: str, results: Path, log) 
     log(format_speed_curves(curves))
 
 
-def run_all(results: Path = RESULTS, log=print, workers: int | None = None) -> None:
-    """Every stored run, on a LocalCluster of `workers` processes (default: the cores)."""
+def run_all(results: Path = RESULTS, log=print, workers: int | None = None,
+            only: list[str] | None = None) -> None:
+    """Every stored run (or those of the scenario files `only` names), on a LocalCluster of
+    `workers` processes (default: the cores)."""
     results.mkdir(parents=True, exist_ok=True)
-    store_reference_run(results)
+    if only is None or REFERENCE_RUN[0] in only:
+        store_reference_run(results)
     with dask_client(workers) as client:
-        for name in EXPERIMENTS:
+        for name in [n for n in EXPERIMENTS if only is None or n in only]:
             scenario = load_scenario(diagrams_dir() / f"{name}.yaml")
             runs = compare(scenario, log=log, client=client)
             table = {variant: metrics for variant, (_, metrics) in runs.items()}
@@ -96,37 +106,47 @@ def run_all(results: Path = RESULTS, log=print, workers: int | None = None) -> N
             scenario_figure({v: r for v, (r, _) in runs.items()}, scenario, name,
                             results / f"{name}.png")
             log(format_comparison(table))
-        scenario = load_scenario(diagrams_dir() / f"{SPEED}.yaml")
-        _write_curves(speed_curves(scenario, list(SPEED_VARIANTS), list(SPEED_SCALES),
-                                   log=log, client=client), SPEED, results, log)
-        scenario = load_scenario(diagrams_dir() / f"{SENSITIVITY}.yaml")
-        _write_curves(speed_curves(scenario, list(scenario.variants),
-                                   list(SENSITIVITY_SCALES), log=log, client=client),
-                      SENSITIVITY, results, log)
+        if only is None or SPEED in only:
+            scenario = load_scenario(diagrams_dir() / f"{SPEED}.yaml")
+            _write_curves(speed_curves(scenario, list(SPEED_VARIANTS), list(SPEED_SCALES),
+                                       log=log, client=client), SPEED, results, log)
+        if only is None or SENSITIVITY in only:
+            scenario = load_scenario(diagrams_dir() / f"{SENSITIVITY}.yaml")
+            _write_curves(speed_curves(scenario, list(scenario.variants),
+                                       list(SENSITIVITY_SCALES), log=log, client=client),
+                          SENSITIVITY, results, log)
 
 
-def tune_all(results: Path = RESULTS, workers: int | None = None, log=print) -> None:
-    """The PI tuning sweeps into `results/tuning/<sweep>/`; prints each one's choice."""
+def tune_all(results: Path = RESULTS, workers: int | None = None, log=print,
+             only: list[str] | None = None) -> None:
+    """The PI tuning sweeps (of the scenario files `only` names) into
+    `results/tuning/<sweep>/`; prints each one's choice."""
     from .sweep import load_sweep, run_sweep
 
     with dask_client(workers) as client:
-        for name in TUNING:
+        for name in [n for n, (scenario, _) in TUNING.items()
+                     if only is None or scenario in only]:
             run_sweep(load_sweep(diagrams_dir() / "sweeps" / f"{name}.yaml"),
                       results / "tuning" / name, client)
-            log(f"{name}: {tuned_gains(results, name)}")
+            gains, valid = tuned_gains(results, name)
+            log(f"{name}: {gains}" + ("" if valid else " (no valid run)"))
 
 
-def tuned_gains(results: Path, name: str) -> dict | None:
-    """The tuning sweep's choice: the parameters of its valid run (no contact-loss phase,
-    inside the envelope) with the lowest force RMS error; None if no run is valid."""
+def tuned_gains(results: Path, name: str) -> tuple[dict, bool]:
+    """The tuning sweep's choice and whether it is valid: the parameters of its valid run
+    (no contact-loss phase, inside the envelope) with the lowest force RMS error; if no run
+    is valid, of the run without contact loss (else of any run) with the lowest force RMS
+    error: the same rule for every controller (the variant is then flagged in the tables)."""
     from .sweep import SweepResult, best_points
 
     frame = SweepResult.load(results / "tuning" / name)
     best = best_points(frame, TUNING_METRIC, valid_only=True)
-    if best.empty:
-        return None
+    valid = not best.empty
+    if not valid:
+        kept = frame[frame["contact_loss_count"] == 0]
+        best = best_points(kept if not kept.empty else frame, TUNING_METRIC)
     row = best.iloc[0]
-    return {p: float(row[p]) for p in _tuning_parameters(results, name)}
+    return {p: float(row[p]) for p in _tuning_parameters(results, name)}, valid
 
 
 def _tuning_parameters(results: Path, name: str) -> list[str]:
@@ -362,7 +382,8 @@ def _tuning_section(results: Path) -> list[str]:
     lines = ["## Tuning of the force loops", "",
              "Each PI is tuned by a recorded sweep over the same grid for both controllers "
              "(the same tuning budget); the choice is the valid run (no contact-loss phase, "
-             "inside the envelope) with the lowest force RMS error "
+             "inside the envelope) with the lowest force RMS error, or, where no run is "
+             "valid, the run without contact loss (else any run) with the lowest error "
              "(`python -m hfic_drake.reproduction --tune`, tables in `reproduction/tuning/`).",
              "", "| sweep | tunes | chosen | in the scenario file |", "|---|---|---|---|"]
     for name, (scenario, variant) in TUNING.items():
@@ -370,10 +391,10 @@ def _tuning_section(results: Path) -> list[str]:
             lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | not run "
                          "yet | - |")
             continue
-        chosen = tuned_gains(results, name)
+        chosen, valid = tuned_gains(results, name)
         held = scenario_gains(name, results)
-        text = ("no valid run" if chosen is None else
-                ", ".join(f"{p} = {v:g}" for p, v in chosen.items()))
+        text = (", ".join(f"{p} = {v:g}" for p, v in chosen.items())
+                + ("" if valid else " (no valid run; see the rule above)"))
         lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | {text} | "
                      f"{'yes' if chosen == held else '**no**: ' + str(held)} |")
     return lines + [""]
@@ -465,13 +486,20 @@ def main(argv=None) -> int:
     parser.add_argument("--run", action="store_true", help="simulate first (slow)")
     parser.add_argument("--workers", type=int, default=None,
                         help="Dask worker processes (default: the number of cores)")
+    parser.add_argument("--only", default=None,
+                        help="with --tune / --run: comma-separated scenario file stems "
+                        "(e.g. exp2_arc_flat,exp3_sensitivity); default: all")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if REPRODUCTION.md differs from the stored results")
     args = parser.parse_args(argv)
+    only = None if args.only is None else [n.strip() for n in args.only.split(",")]
+    known = set(EXPERIMENTS) | {SPEED, SENSITIVITY}
+    if only is not None and not set(only) <= known:
+        parser.error(f"--only: unknown {sorted(set(only) - known)}; known: {sorted(known)}")
     if args.tune:
-        tune_all(workers=args.workers)
+        tune_all(workers=args.workers, only=only)
     if args.run:
-        run_all(workers=args.workers)
+        run_all(workers=args.workers, only=only)
     text = render()
     readme = readme_with_summary(README.read_text(), render_summary())
     if args.check:

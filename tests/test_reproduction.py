@@ -49,8 +49,7 @@ def test_every_verdict_is_what_its_written_criterion_gives():
 
 def test_the_scenario_files_carry_the_gains_their_tuning_sweeps_chose():
     for name, (scenario, variant) in reproduction.TUNING.items():
-        chosen = reproduction.tuned_gains(reproduction.RESULTS, name)
-        assert chosen is not None, f"{name}: no valid run"
+        chosen, _ = reproduction.tuned_gains(reproduction.RESULTS, name)
         assert reproduction.scenario_gains(name) == chosen, (scenario, variant)
         text = (diagrams_dir() / f"{scenario}.yaml").read_text()
         line = next(line for line in text.splitlines() if line.strip().startswith(variant))
