@@ -20,6 +20,6 @@ variants:
   # The same, with its spring-free normal direction damped like a translational one.
   conventional_damped: "controller: !Conventional {normal_damping_stiffness: 1500.0}"
   # Eq. (6): the damped form with a force PI, gains chosen by diagrams/sweeps/exp4_conventional_pi_tuning.yaml.
-  conventional_pi: "controller: !Conventional {kp: 0.0, ki: 0.0, normal_damping_stiffness: 1500.0}"
+  conventional_pi: "controller: !Conventional {kp: 1.0, ki: 30.0, normal_damping_stiffness: 1500.0}"
   # Eq. (20), gains chosen by diagrams/sweeps/exp4_hybrid_pi_tuning.yaml.
-  hybrid_pi: "controller: !HybridForceImpedance {force_pi: {kp: 0.0, ki: 0.0}}"
+  hybrid_pi: "controller: !HybridForceImpedance {force_pi: {kp: 1.0, ki: 0.0}}"

@@ -341,9 +341,14 @@ def _sensitivity_section(tables: dict) -> list[str]:
     sens, speed = tables["sensitivity"], tables["exp3_speed"]
     rows = ["| factor (variant of `diagrams/exp3_sensitivity.yaml`) | contact-loss onset | "
             "actuator-limit onset | contact kept up to |", "|---|---|---|---|"]
-    onsets = {}
+    onsets, below = {}, set()
     for name, curve in vars(sens.curves).items():
-        rows.append(f"| {name} | {_onset_text(curve.loss_onset)} | "
+        # Lost already at the grid's slowest scale: the onset may lie below it.
+        first = curve.loss_onset is not None and curve.kept_up_to is None
+        if first:
+            below.add(name)
+        rows.append(f"| {name} | {'at or below ' if first else ''}"
+                    f"{_onset_text(curve.loss_onset)} | "
                     f"{_onset_text(curve.actuator_onset)} | {_onset_text(curve.kept_up_to)} |"
                     .replace("||qdot||", "\\|\\|qdot\\|\\|"))
         if curve.loss_onset is not None:
@@ -353,12 +358,16 @@ def _sensitivity_section(tables: dict) -> list[str]:
         lowest = min(onsets, key=onsets.get)
         found = (f"Inside the robot's envelope the conventional controller loses contact in "
                  f"{len(onsets)} of {len(vars(sens.curves))} setups; the lowest onset is "
-                 f"{onsets[lowest]:.2f} rad/s ({lowest}), against the seed's "
-                 f"{SEED_LOSS_ONSET} rad/s.")
+                 + (f"at or below {onsets[lowest]:.2f} rad/s ({lowest}): it lost contact "
+                    f"already at the grid's slowest scale, so where between 0 and that its "
+                    f"onset lies is not measured here (setups lost at the slowest scale: "
+                    f"{', '.join(sorted(below))})" if lowest in below else
+                    f"{onsets[lowest]:.2f} rad/s ({lowest})")
+                 + f"; the seed's onset is {SEED_LOSS_ONSET} rad/s.")
         if hybrid_top is not None:
-            found += (f" With the hybrid controller keeping contact up to "
-                      f"{hybrid_top.joint_speed_norm_rad_s:.2f} rad/s in Exp. 3, the ratio "
-                      f"would be at least "
+            found += (f" If the hybrid controller kept contact up to its Exp. 3 value "
+                      f"({hybrid_top.joint_speed_norm_rad_s:.2f} rad/s) in that setup too (not "
+                      f"run here), the ratio would be at least "
                       f"{hybrid_top.joint_speed_norm_rad_s / onsets[lowest]:.2f} (seed: "
                       f"{SEED_HYBRID_TOP / SEED_LOSS_ONSET:.1f}).")
     else:
