@@ -204,6 +204,12 @@ class Claim:
     def holds(self, tables: dict) -> bool:
         return all(evaluate(c, tables) for c in self.criteria)
 
+    def reason(self, tables: dict) -> str:
+        """The criteria that fail, and why."""
+        failed = [c for c in self.criteria if not evaluate(c, tables)]
+        return ("fails " + ", ".join(f"`{c}`" for c in failed)
+                + (f"; {self.why_not}." if self.why_not else "."))
+
 
 def _rms(t, variant):
     return f"{getattr(t, variant).force_rms_error_N:.3f} N"
@@ -223,6 +229,20 @@ def _best_conventional(alias: str, table) -> str:
 
 def _forms_text(table) -> str:
     return ", ".join(f"{n} {_rms(table, n)}" for n in _conventional_forms(table))
+
+
+def _baseline_reason(table, hybrid: str = "hybrid") -> str:
+    """Why a claim of superiority over the baseline fails: its best form, and the forms that
+    left the envelope."""
+    forms = _conventional_forms(table)
+    best = min(forms, key=lambda n: getattr(table, n).force_rms_error_N)
+    h = getattr(table, hybrid).force_rms_error_N
+    b = getattr(table, best).force_rms_error_N
+    outside = [n for n in forms if not getattr(table, n).within_envelope]
+    return (f"the best form of the baseline, {best} ({b:.3f} N), has {b / h:.2f} times the "
+            f"{hybrid} controller's force RMS error ({h:.3f} N)"
+            + (f"; {', '.join(outside)} left the robot's envelope (joint velocity at its "
+               f"limit)" if outside else ""))
 
 
 def _onset_text(o) -> str:
@@ -269,7 +289,7 @@ def claims(t: dict) -> list[Claim]:
               + [f"exp1.{n}.within_envelope" for n in _conventional_forms(exp1)],
               f"peak TCP speed {exp1.hybrid.peak_tcp_speed_m_s:.2f} m/s; force RMS error "
               f"hybrid {_rms(exp1, 'hybrid')}; baseline {_forms_text(exp1)}",
-              compare_cmd("exp1_figure_eight_flat")),
+              compare_cmd("exp1_figure_eight_flat"), why_not=_baseline_reason(exp1)),
         Claim("Exp. 2 (Fig. 5): force-feedback gains reduce the conventional error; the "
               "hybrid error is lower than the conventional one with and without them",
               ["exp2.conventional_pi.force_rms_error_N < exp2.conventional.force_rms_error_N",
@@ -280,7 +300,9 @@ def claims(t: dict) -> list[Claim]:
               f"force RMS error: hybrid {_rms(exp2, 'hybrid')}, with its PI (20) "
               f"{_rms(exp2, 'hybrid_pi')}; baseline {_forms_text(exp2)} (both PIs tuned by "
               f"the same sweep grid, section Tuning)",
-              compare_cmd("exp2_arc_flat")),
+              compare_cmd("exp2_arc_flat"),
+              why_not=_baseline_reason(exp2) + f"; with its tuned PI the hybrid controller "
+              f"has {_rms(exp2, 'hybrid_pi')}"),
         Claim("Exp. 3 (Fig. 6-8): on the cylinder the conventional controller loses contact "
               "repeatedly in the fast phases (lift-off and impacts), the hybrid one does not",
               ["exp3.conventional.lift_off_count >= 2", "exp3.hybrid.contact_loss_count == 0",
@@ -332,7 +354,7 @@ def claims(t: dict) -> list[Claim]:
               f"{exp4.hybrid.desired_force_mean_N:.2f} N); force RMS error hybrid "
               f"{_rms(exp4, 'hybrid')} (max {exp4.hybrid.force_max_error_N:.2f} N); baseline "
               f"{_forms_text(exp4)}; observer as the only force source",
-              compare_cmd("exp4_cylinder_variable_force")),
+              compare_cmd("exp4_cylinder_variable_force"), why_not=_baseline_reason(exp4)),
     ]
 
 
@@ -446,10 +468,7 @@ def render(results: Path = RESULTS) -> str:
         lines.append(f"| {claim.claim} | {criteria} | {measured} | "
                      f"{'yes' if ok else '**no**'} | {claim.command} |")
         if not ok:
-            failed = [c for c in claim.criteria if not evaluate(c, tables)]
-            reasons.append(f"- {claim.claim.split(':')[0]}: fails "
-                           + ", ".join(f"`{c}`" for c in failed)
-                           + (f"; {claim.why_not}." if claim.why_not else "."))
+            reasons.append(f"- {claim.claim.split(':')[0]}: {claim.reason(tables)}")
     if reasons:
         lines += ["", "## Where a claim does not hold", ""] + reasons
     curves = {n: SpeedCurve(n, c["scales"], c["metrics"]) for n, c in
@@ -478,9 +497,10 @@ def render_summary(results: Path = RESULTS) -> str:
                      f"{claim.measured.replace('|', chr(92) + '|')} |")
     failing = [c for c in claims(tables) if not c.holds(tables)]
     lines += ["", f"{len(failing)} of {len(lines) - 2} claims do not hold in our simulation"
-              + (": " + "; ".join(f"{c.claim.split(':')[0]}: {c.why_not}" for c in failing)
-                 if failing else "") + ". Details, the speed curves, the sensitivity study "
-              "and the tuning of the force loops: `REPRODUCTION.md`."]
+              + (":" if failing else ".")]
+    lines += [f"- {c.claim.split(':')[0]}: {c.why_not or c.reason(tables)}" for c in failing]
+    lines += ["", "Details (the criteria, the speed curves, the sensitivity study and the "
+              "tuning of the force loops): `REPRODUCTION.md`."]
     return "\n".join(lines) + "\n"
 
 
