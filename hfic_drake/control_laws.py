@@ -81,11 +81,17 @@ def task_errors(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion) -> Tas
                       yddot_des=yddot_des)
 
 
+_EIGENVALUE_FLOOR = 1e-15  # relative to the largest eigenvalue of Lambda
+
+
 def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     """Damping D for the damping ratio `zeta` in every mode of (Lambda, K): the double
     diagonalization Q^T Lambda Q = I, Q^T K Q = diag(omega^2), D = Q^-T diag(2 zeta omega) Q^-1
     (the seed's footnote 6 and [25]). Modes with zero stiffness get zero damping."""
     w, V = np.linalg.eigh(0.5 * (Lambda + Lambda.T))  # Lambda = L L^T
+    # Lambda is positive definite; near a singularity round-off can make its smallest
+    # eigenvalue slightly negative (cond ~ 1e17), which would turn D into NaN.
+    w = np.maximum(w, _EIGENVALUE_FLOOR * w.max())
     L = V * np.sqrt(w)
     L_inv = (V / np.sqrt(w)).T
     K_tilde = L_inv @ K @ L_inv.T
