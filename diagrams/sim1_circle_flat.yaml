@@ -26,4 +26,20 @@ duration: 4.7
 variants:
   hybrid: "controller: !HybridForceImpedance {}"
   conventional: "controller: !Conventional {}"
+  # The same, with its spring-free normal direction damped like a translational one.
+  conventional_damped: "controller: !Conventional {normal_damping_stiffness: 1500.0}"
+  # Eq. (6): the damped form with a force PI, gains chosen by diagrams/sweeps/sim1_conventional_pi_tuning.yaml.
+  conventional_pi: "controller: !Conventional {kp: 3.0, ki: 100.0, normal_damping_stiffness: 1500.0}"
+  # Eq. (20), gains chosen by diagrams/sweeps/sim1_hybrid_pi_tuning.yaml.
+  hybrid_pi: "controller: !HybridForceImpedance {force_pi: {kp: 3.0, ki: 100.0}}"
   hybrid_no_velocity_term: "controller: !HybridForceImpedance {velocity_coupling: false}"
+  # Decoupling: the hybrid force error should not change with the free directions' impedance
+  # (K_x doubled) or with the speed of the motion (half the speed: one revolution instead
+  # of two, so that the path takes as long as the others').
+  hybrid_double_stiffness: |
+    controller: !HybridForceImpedance {}
+    impedance: {translational_stiffness: 10000.0, rotational_stiffness: 1000.0}
+  hybrid_half_speed: |
+    controller: !HybridForceImpedance {}
+    speed_scale: 0.5
+    path: !Circle {radius: 0.08, peak_speed: 0.55, revolutions: 1.0, ramp_time: 0.4}

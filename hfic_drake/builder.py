@@ -19,7 +19,8 @@ import copy
 import dataclasses as dc
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer
+from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer,
+                              ProximityProperties, RoleAssign, Sphere)
 from pydrake.multibody.meshcat import ContactVisualizer
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -52,6 +53,14 @@ SURFACE_GEOMETRY = "surface"  # name of the contact geometry in the surface mode
 _REACHABILITY_SAMPLES = 24
 
 
+@dc.dataclass(frozen=True)
+class PadGeometry:
+    """The tool's spherical contact pad: its centre in the TCP frame and its radius."""
+
+    center_T: np.ndarray  # (3,) [m]
+    radius: float  # [m]
+
+
 @dc.dataclass
 class Station:
     """A built diagram and the handles a simulation and its analysis need."""
@@ -67,6 +76,39 @@ class Station:
     q0: np.ndarray
     loggers: dict  # name -> VectorLogSink
     limits: dict
+    pad: PadGeometry  # the tool's contact sphere, for the pad-to-surface gap
+
+
+def _pad_geometry_id(plant, scene_graph, tool):
+    """The one sphere among the tool body's collision geometries: the pad."""
+    inspector = scene_graph.model_inspector()
+    spheres = [g for g in plant.GetCollisionGeometriesForBody(tool)
+               if isinstance(inspector.GetShape(g), Sphere)]
+    if len(spheres) != 1:
+        raise sc.ScenarioError(f"robot.tool_model: needs exactly one sphere collision "
+                               f"geometry (the pad), got {len(spheres)}")
+    return spheres[0]
+
+
+def _pad_geometry(plant, scene_graph, tool, X_BT) -> PadGeometry:
+    inspector = scene_graph.model_inspector()
+    pad = _pad_geometry_id(plant, scene_graph, tool)
+    return PadGeometry(center_T=X_BT.inverse().multiply(
+        inspector.GetPoseInFrame(pad).translation()), radius=inspector.GetShape(pad).radius())
+
+
+def _apply_pad_properties(plant, scene_graph, tool, robot: sc.Robot) -> None:
+    """The pad's contact properties that the scenario sets replace the tool model's."""
+    overrides = [(("hydroelastic", "hydroelastic_modulus"), robot.pad_hydroelastic_modulus),
+                 (("material", "hunt_crossley_dissipation"), robot.pad_dissipation)]
+    if all(value is None for _, value in overrides):
+        return
+    pad = _pad_geometry_id(plant, scene_graph, tool)
+    properties = ProximityProperties(scene_graph.model_inspector().GetProximityProperties(pad))
+    for (group, name), value in overrides:
+        if value is not None:
+            properties.UpdateProperty(group, name, value)
+    scene_graph.AssignRole(plant.get_source_id(), pad, properties, RoleAssign.kReplace)
 
 
 def _add_surface(plant, scene_graph, spec) -> tuple[object, object]:
@@ -140,12 +182,13 @@ def _plan_trajectory(scenario, dynamics, surface):
         raise sc.ScenarioError(str(e)) from None
     approach = scenario.approach
     if approach is None:
-        trajectory = DesiredTrajectory(surface, path, path_start_time=scenario.settle_time)
+        trajectory = DesiredTrajectory(surface, path,
+                                       path_start_time=sc.path_start_time(scenario))
     else:
         dynamics.plant.SetPositions(context, q_seed)
         X = dynamics.tcp_pose(context)
         trajectory = DesiredTrajectory(
-            surface, path, path_start_time=approach.duration + approach.hold,
+            surface, path, path_start_time=sc.path_start_time(scenario),
             depth=approach.depth, X_start=(X.translation(), X.rotation().matrix()),
             approach_duration=approach.duration)
     # Every sampled point of the path must be reachable: a clear error before simulating.
@@ -191,6 +234,8 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
                       0.0 if flexible else robot.motor_inertia_scale, scene_graph)
     surface_instance, surface_geometry = _add_surface(plant, scene_graph, scenario.surface)
     _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
+    _apply_pad_properties(plant, scene_graph, plant.GetBodyByName(TOOL_BODY, handles.tool),
+                          robot)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
     X_WB = scenario.surface.X_WS.GetDeterministicValue()  # the surface body's frame
@@ -260,9 +305,9 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     motion = builder.AddNamedSystem("desired_motion_source", DesiredMotionSource(trajectory))
     force = builder.AddNamedSystem("desired_force_source", DesiredForceSource(force_profile))
     tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
+    X_BT = plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()
     sensor = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
-        tool.index(), plant.GetCollisionGeometriesForBody(tool),
-        plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()))
+        tool.index(), plant.GetCollisionGeometriesForBody(tool), X_BT))
     builder.Connect(plant.get_contact_results_output_port(),
                     sensor.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
@@ -397,4 +442,5 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
     diagram.set_name("hfic_" + type(c).__name__)
     return Station(scenario=scenario, diagram=diagram, plant=plant, controller=controller,
                    dynamics=dynamics, surface=surface, trajectory=trajectory,
-                   force_profile=force_profile, q0=q0, loggers=loggers, limits=limits)
+                   force_profile=force_profile, q0=q0, loggers=loggers, limits=limits,
+                   pad=_pad_geometry(plant, scene_graph, tool, X_BT))

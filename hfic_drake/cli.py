@@ -5,10 +5,11 @@
     hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
              [--out DIR] [--json FILE] [--html DIR] [--strict]
              [--workers N | --scheduler ADDRESS]
-    hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--low X] [--high Y]
-             [--iterations N] [--json FILE] [--out DIR] [--workers N | --scheduler ADDRESS]
+    hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--scales S1,S2,...]
+             [--ratio FASTER,SLOWER] [--out DIR] [--json FILE]
+             [--workers N | --scheduler ADDRESS]
     hfic sweep SWEEP_FILE [--out DIR] [--duration S] [--run-timeout S] [--resume]
-             [--best METRIC [--maximize]] [--workers N | --scheduler ADDRESS]
+             [--best METRIC [--maximize] [--valid-only]] [--workers N | --scheduler ADDRESS]
     hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
              [--maximize]
 
@@ -27,7 +28,7 @@ import time
 from pathlib import Path
 
 from . import interrupts
-from .metrics import summary
+from .metrics import ENVELOPE_MARK, summary
 from .resources import diagrams_dir
 from .executor import TasksInterrupted
 from .robot_model import SingularityError
@@ -64,9 +65,14 @@ COMPARISON_ROWS = [
     ("force_rms_error_N", "force RMS error [N]", "{:.4f}"),
     ("force_max_error_N", "force max error [N]", "{:.4f}"),
     ("force_mean_error_N", "force mean error [N]", "{:+.4f}"),
+    ("min_force_N", "min force [N]", "{:.3f}"),
     ("contact_loss_count", "contact-loss phases", "{:d}"),
     ("contact_loss_time_s", "contact-loss time [s]", "{:.3f}"),
-    ("max_lift_off_m", "max lift-off [m]", "{:.4f}"),
+    ("lift_off_count", "lift-offs (gap > 1 mm)", "{:d}"),
+    ("max_lift_off_m", "max pad gap [m]", "{:.4f}"),
+    ("reimpact_count", "re-impacts", "{:d}"),
+    ("max_reimpact_force_N", "max re-impact force [N]", "{:.3f}"),
+    ("activation_fallback_count", "activation fallbacks", "{:d}"),
     ("max_penetration_m", "max pad compression [m]", "{:.4f}"),
     ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}"),
     ("tracking_max_error_m", "tracking max error [m]", "{:.4f}"),
@@ -79,14 +85,18 @@ COMPARISON_ROWS = [
 
 
 def format_comparison(table: dict[str, dict]) -> str:
-    """Rows: metrics; columns: variants."""
-    names = list(table)
+    """Rows: metrics; columns: variants. A run that left the robot's envelope (joint speed
+    or torque at its limit) is marked in its column header and named below the table."""
+    flagged = {n: m["envelope_violation"] for n, m in table.items() if m["envelope_violation"]}
+    names = [f"{n} {ENVELOPE_MARK}" if n in flagged else n for n in table]
     width = max(len(label) for _, label, _ in COMPARISON_ROWS)
     col = max(12, *(len(n) for n in names))
     lines = [f"  {'':<{width}}  " + "  ".join(f"{n:>{col}}" for n in names)]
     for key, label, fmt in COMPARISON_ROWS:
         lines.append(f"  {label:<{width}}  " + "  ".join(
-            f"{fmt.format(table[n][key]):>{col}}" for n in names))
+            f"{fmt.format(m[key]):>{col}}" for m in table.values()))
+    lines += [f"  {ENVELOPE_MARK} {n}: left the robot's envelope ({why}); not a valid run"
+              for n, why in flagged.items()]
     return "\n".join(lines)
 
 
@@ -248,37 +258,55 @@ def _compare(args) -> int:
     return _safety_exit(args, results)
 
 
+def _scales(text: str) -> list[float]:
+    try:
+        scales = sorted({float(x) for x in text.split(",") if x.strip()})
+    except ValueError:
+        raise ScenarioError(f"--scales: comma-separated numbers expected, got {text!r}") \
+            from None
+    if not scales:
+        raise ScenarioError(f"--scales {text!r} names no speed scale")
+    for scale in scales:
+        _check_flag("--scales", scale, *SPEED_SCALE_RANGE, True)
+    return scales
+
+
+def _ratio(text: str | None, names: list[str]) -> tuple[str, str]:
+    """The FASTER, SLOWER variants of --ratio (default: hybrid, conventional if both run)."""
+    faster, comma, slower = (text or "hybrid,conventional").partition(",")
+    if text is not None and not (comma and faster in names and slower in names):
+        raise ScenarioError(f"--ratio {text!r}: two of the variants run, FASTER,SLOWER; "
+                            "they are: " + ", ".join(names))
+    return faster, slower
+
+
 def _speed_limit(args) -> int:
-    from .compare import speed_limits
-
-    from .compare import variant_scenario
+    from .compare import speed_curves, variant_scenario
+    from .figures import speed_curves_figure
     from .preflight import check_models
+    from .speed_study import curves_as_dict, format_speed_curves
 
-    _check_flag("--low", args.low, *SPEED_SCALE_RANGE, True)
-    _check_flag("--high", args.high, *SPEED_SCALE_RANGE, True)
-    if not args.low < args.high:
-        raise ScenarioError(f"need --low < --high, got --low {args.low}, --high {args.high}")
-    _check_flag("--iterations", args.iterations, 0, 30)
+    scales = _scales(args.scales)
     scenario = _load(args)
     names = _variants(args, scenario)
-    for name in names:  # the fastest run of the search must be possible too
-        source = f"--high {args.high} (variant '{name}')"
-        check_models(variant_scenario(scenario, name, {"speed_scale": args.high}, source),
+    faster, slower = _ratio(args.ratio, names)
+    for name in names:  # the fastest run of each curve must be possible too
+        source = f"--scales {scales[-1]:g} (variant '{name}')"
+        check_models(variant_scenario(scenario, name, {"speed_scale": scales[-1]}, source),
                      source)
-    print(f"searching the speed limit of {', '.join(names)} ...", flush=True)
     with _parallel(args) as (client, stop):
-        limits = speed_limits(scenario, names, args.low, args.high, args.iterations,
-                              client=client, stop=stop)
-    out = {name: limit.as_dict() for name, limit in limits.items()}
-    print(f"{'variant':>14}  {'speed_scale':>11}  {'limited by':>14}  {'TCP [m/s]':>9}  "
-          f"{'omega [rad/s]':>13}  {'||qdot|| [rad/s]':>16}")
-    for name, v in out.items():
-        print(f"{name:>14}  {v['speed_scale']:>11.4f}  {v['limited_by']:>14}  "
-              f"{v['peak_tcp_speed_m_s']:>9.3f}  {v['peak_tcp_angular_speed_rad_s']:>13.3f}  "
-              f"{v['peak_joint_speed_norm_rad_s']:>16.3f}")
+        curves = speed_curves(scenario, names, scales, client=client, stop=stop)
+    print(format_speed_curves(curves))
+    out = curves_as_dict(curves, faster, slower)
+    if "ratio" in out:
+        print(f"joint-speed ratio {faster} / {slower}: {out['ratio']['text']}")
+    stem = Path(args.scenario).stem
+    figure = speed_curves_figure(curves, f"{stem}: speed curves",
+                                 Path(args.out) / f"{stem}_speed_curves.png")
+    print(f"wrote the figure to {figure}")
     if args.json:
         _write(args.json, json.dumps(out, indent=2) + "\n")
-        print(f"wrote the result to {args.json}")
+        print(f"wrote the curves to {args.json}")
     return 0
 
 
@@ -311,7 +339,7 @@ def _add_executor_arguments(parser, in_process: bool = True):
 def _sweep(args) -> int:
     if args.paths[0] == "plot":
         return _sweep_plot(args)
-    from .sweep import SweepResult, best_points, load_sweep, run_sweep
+    from .sweep import VALIDITY_METRICS, SweepResult, best_points, load_sweep, run_sweep
 
     if len(args.paths) != 1:
         raise ScenarioError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
@@ -325,6 +353,9 @@ def _sweep(args) -> int:
     if args.best not in sweep.metrics:
         raise ScenarioError(f"--best: '{args.best}' is not among the sweep's metrics: "
                             + ", ".join(sweep.metrics))
+    missing = [m for m in VALIDITY_METRICS if m not in sweep.metrics]
+    if args.valid_only and missing:
+        raise ScenarioError(f"--valid-only needs the sweep's metrics to include {missing}")
     out = Path(args.out) if args.out else Path("out") / "sweeps" / Path(args.paths[0]).stem
     if args.resume and not (out / "runs").is_dir():
         raise ScenarioError(f"--resume: {out} holds no runs to resume")
@@ -349,11 +380,13 @@ def _sweep(args) -> int:
     for _, row in frame[frame["status"] != "ok"].iterrows():
         print(f"  {row['status']} {row['variant']} "
               + ", ".join(f"{p}={row[p]:g}" for p in sweep.parameters) + f": {row['error']}")
-    best = best_points(frame, args.best, args.maximize)
+    best = best_points(frame, args.best, args.maximize, args.valid_only)
+    among = " among the valid runs" if args.valid_only else ""
     if best.empty:
-        print(f"no ok run to rank by {args.best}")
+        print(f"no ok run{among} to rank by {args.best}")
         return 0
-    print(f"best point per variant by {args.best} ({'highest' if args.maximize else 'lowest'}):")
+    print(f"best point per variant by {args.best} ({'highest' if args.maximize else 'lowest'})"
+          f"{among}:")
     shown = ["variant", *sweep.parameters,
              *dict.fromkeys([args.best, "force_rms_error_N", "contact_loss_count",
                              "peak_joint_speed_norm_rad_s"]).keys()]
@@ -501,16 +534,20 @@ def main(argv=None) -> int:
                       help="exit 3 if any safety limit was exceeded (safety.on_limit: warn)")
     _add_executor_arguments(comp)
     comp.set_defaults(func=_compare)
-    speed = commands.add_parser("speed-limit", help="bisect the speed scale for the fastest "
-                                "run without contact loss, per variant")
+    speed = commands.add_parser(
+        "speed-limit", help="run the variants on a grid of speed scales: speed curves with "
+        "the contact-loss and the actuator-limit onset of each")
     _add_scenario_arguments(speed)
     speed.add_argument("--variants", default="", help="comma-separated subset of the variants")
-    speed.add_argument("--low", type=float, default=0.25, help="smallest speed scale tried")
-    speed.add_argument("--high", type=float, default=4.0, help="largest speed scale tried")
-    speed.add_argument("--iterations", type=int, default=5, help="bisection steps")
-    speed.add_argument("--json", default=None, help="write the result as JSON")
+    speed.add_argument("--scales", default="0.5,0.75,1.0,1.25,1.5",
+                       help="comma-separated speed scales (default: 0.5,0.75,1.0,1.25,1.5)")
+    speed.add_argument("--ratio", default=None,
+                       help="FASTER,SLOWER: the variants whose joint-speed ratio is reported "
+                       "(default: hybrid,conventional when both run)")
+    speed.add_argument("--json", default=None, help="write the curves as JSON")
     speed.add_argument("--out", default="out",
-                       help="folder of the partial log if interrupted (default: out)")
+                       help="folder of the figure, and of the partial log if interrupted "
+                       "(default: out)")
     _add_executor_arguments(speed)
     speed.set_defaults(func=_speed_limit)
     sweep = commands.add_parser(
@@ -529,6 +566,9 @@ def main(argv=None) -> int:
                        help="require the folder's earlier runs (rerunning always skips them)")
     sweep.add_argument("--best", default="force_rms_error_N",
                        help="metric ranking the best point per variant")
+    sweep.add_argument("--valid-only", action="store_true",
+                       help="rank only runs with no contact-loss phase inside the robot's "
+                       "envelope")
     sweep.add_argument("--maximize", action="store_true",
                        help="higher --best is better (plot: the Pareto front maximizes)")
     _add_executor_arguments(sweep, in_process=False)

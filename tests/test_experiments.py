@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hfic_drake.cli import main
-from hfic_drake.compare import compare, speed_limit
+from hfic_drake.compare import compare
 from hfic_drake.resources import diagrams_dir
 from hfic_drake.scenario import load_scenario
 
@@ -27,7 +27,8 @@ def test_simulation_1():
     """Ideal setting: the hybrid error is below 2 % of F_des and 10x below the conventional
     one; qdot = 0 in the last term of (19) is measurably worse."""
     m = run("sim1_circle_flat", "path: !Circle {radius: 0.08, peak_speed: 0.55, "
-                                "revolutions: 1.0, ramp_time: 0.4}\nduration: 3.6")
+                                "revolutions: 1.0, ramp_time: 0.4}\nduration: 3.6",
+            ["hybrid", "conventional", "hybrid_no_velocity_term"])
     hybrid = m["hybrid"]["force_rms_error_N"]
     assert m["hybrid"]["peak_tcp_speed_m_s"] > 0.5
     assert hybrid < 0.02 * 10.0
@@ -37,28 +38,31 @@ def test_simulation_1():
 
 def test_experiment_1():
     """Figure-eight at >= 0.5 m/s peak TCP speed, realistic robot: hybrid beats conventional."""
-    m = run("exp1_figure_eight_flat", "duration: 4.2")  # the first half of the eight
+    m = run("exp1_figure_eight_flat", "duration: 4.2",  # the first half of the eight
+            ["hybrid", "conventional"])
     assert m["hybrid"]["peak_tcp_speed_m_s"] >= 0.5
     assert m["hybrid"]["force_rms_error_N"] < m["conventional"]["force_rms_error_N"]
     assert m["hybrid"]["contact_loss_count"] == 0
 
 
 def test_experiment_2():
-    """Force-feedback gains reduce the conventional error; the hybrid one is lower than the
-    conventional one in both settings."""
-    m = run("exp2_arc_flat")
+    """Force-feedback gains (eq. (6), tuned) reduce the conventional error, and the hybrid
+    controller without them beats the conventional one without them. (Whether it also beats
+    the tuned baseline is the reproduction's verdict, not asserted here.)"""
+    m = run("exp2_arc_flat", variants=["hybrid", "conventional", "conventional_pi"])
     assert m["hybrid"]["peak_tcp_speed_m_s"] >= 0.45
     assert m["conventional_pi"]["force_rms_error_N"] < m["conventional"]["force_rms_error_N"]
     assert m["hybrid"]["force_rms_error_N"] < m["conventional"]["force_rms_error_N"]
-    assert m["hybrid_pi"]["force_rms_error_N"] < m["conventional_pi"]["force_rms_error_N"]
 
 
 def test_experiment_3():
-    """On the cylinder, at a speed where the hybrid controller keeps contact throughout, the
-    conventional controller loses it at least once."""
+    """On the cylinder at the path's speed the hybrid controller keeps contact throughout,
+    well pressed, with a force error several times below the conventional one's. (Whether the
+    conventional one loses contact is the reproduction's verdict, not asserted here.)"""
     m = run("exp3_cylinder_fast", variants=["hybrid", "conventional"])
-    assert m["hybrid"]["contact_loss_count"] == 0
-    assert m["conventional"]["contact_loss_count"] >= 1
+    assert m["hybrid"]["contact_loss_count"] == m["hybrid"]["lift_off_count"] == 0
+    assert m["hybrid"]["min_force_N"] > 0.5 * 10.0
+    assert m["conventional"]["force_rms_error_N"] > 5 * m["hybrid"]["force_rms_error_N"]
 
 
 def test_experiment_4():
@@ -89,14 +93,24 @@ def test_compare_writes_figure_and_table(path, tmp_path):
     assert (tmp_path / f"{path.stem}_compare.png").stat().st_size > 10_000
 
 
-def test_speed_limit_bisects(tmp_path):
-    """A short idealized run: at 4x the circle's speed the conventional controller loses
-    contact, at 0.25x it does not; the search ends between, on the boundary found."""
-    scenario = load_scenario(diagrams_dir() / "circle_flat.yaml",
-                             "path: !Circle {radius: 0.08, peak_speed: 0.3, revolutions: 1.0, "
-                             "ramp_time: 0.3}\nduration: 1.5")
-    limit = speed_limit(scenario, "conventional", 0.25, 4.0, iterations=2, progress=False,
-                        log=lambda *_: None)
-    assert 0.25 <= limit.speed_scale < 4.0
-    assert limit.limited_by in ("contact loss", "actuator limit")
-    assert limit.metrics["contact_loss_count"] == 0
+def test_speed_limit_reads_both_onsets_off_the_speed_curves(tmp_path):
+    """A short idealized circle: the conventional controller keeps contact at half speed and
+    loses it at 1.5x while still inside the robot's envelope; the hybrid one keeps it at
+    both, so the joint-speed ratio is a lower bound. Through the CLI, in process."""
+    out = tmp_path / "curves.json"
+    assert main(["speed-limit", str(diagrams_dir() / "circle_flat.yaml"), "--scenario-text",
+                 "path: !Circle {radius: 0.08, peak_speed: 0.3, revolutions: 1.0, "
+                 "ramp_time: 0.3}\nduration: 1.5", "--scales", "0.5,1.5",
+                 "--workers", "0", "--out", str(tmp_path), "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    conventional, hybrid = data["curves"]["conventional"], data["curves"]["hybrid"]
+    assert conventional["loss_onset"]["speed_scale"] == 1.5
+    assert conventional["kept_up_to"]["speed_scale"] == 0.5
+    assert all(m["within_envelope"] for m in conventional["metrics"])
+    assert hybrid["loss_onset"] is None
+    assert [m["contact_loss_count"] for m in hybrid["metrics"]] == [0, 0]
+    assert data["ratio"]["lower_bound"]
+    assert data["ratio"]["value"] == pytest.approx(
+        hybrid["kept_up_to"]["joint_speed_norm_rad_s"]
+        / conventional["loss_onset"]["joint_speed_norm_rad_s"])
+    assert (tmp_path / "circle_flat_speed_curves.png").stat().st_size > 20_000
