@@ -52,7 +52,9 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
             yield client
         except TasksInterrupted:
             # A run inside Simulator.AdvanceTo cannot be cancelled, and a graceful close
-            # waits for it: end the worker processes this command started.
+            # waits for it: end the worker processes this command started (and hush
+            # distributed's reports of the connections that this closes).
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
             for nanny in cluster.workers.values():
                 if nanny.pid is not None:
                     with contextlib.suppress(ProcessLookupError):
