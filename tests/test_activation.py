@@ -15,7 +15,7 @@ from hfic_drake.activation import (ActivationBlender, ActivationSettings, activa
 from hfic_drake.control_laws import DesiredMotion
 from hfic_drake.controllers import CartesianImpedanceController
 from hfic_drake.task_space import compute_task_space
-from test_controllers import settings as test_settings
+from test_controllers import settings as controller_settings
 from test_task_space import NULLSPACE_JOINT, SURFACES
 from hfic_drake.metrics import force_errors
 from hfic_drake.resources import diagrams_dir
@@ -113,7 +113,7 @@ def blend_with_impedance(dynamics, gated: bool):
     }
     ports = {name: builder.AddSystem(s).get_output_port() for name, s in sources.items()}
     impedance = builder.AddSystem(CartesianImpedanceController(
-        test_settings(), PERIOD, normal_stiffness=1000.0))
+        controller_settings(), PERIOD, normal_stiffness=1000.0))
     blender = builder.AddSystem(ActivationBlender(SETTINGS, PERIOD))
     for name in ("desired_motion", "desired_force", "measured_wrench", "robot_terms",
                  "task_space"):
