@@ -45,8 +45,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
     if n < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
     os.environ.update(SINGLE_THREADED)
+    # The workers log only what is critical: a run's own errors come back as its result,
+    # and a Ctrl-C (sent to the whole process group) would otherwise make each worker print
+    # the tracebacks of its closed connections.
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+                      dashboard_address=":0", silence_logs=logging.CRITICAL) as cluster, \
             Client(cluster) as client:
         try:
             yield client
