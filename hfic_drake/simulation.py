@@ -21,6 +21,7 @@ from .arm import NUM_JOINTS
 from .builder import Station, build_diagram
 from .scenario import Scenario, dump_scenario
 
+_TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition  # a safety stop
 _CHUNK = 0.05  # [s] of simulated time between progress updates
 _PROGRESS_AFTER = 2.0  # [s] of wall time before a progress bar appears
 
@@ -122,10 +123,7 @@ def run_station(station: Station, duration: float, progress: bool = True,
     with interrupts.deferred():
         status = simulator.Initialize()
         t = 0.0
-        while t < duration - 1e-12:
-            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                stop_reason = f"safety stop: {status.message()}"
-                break
+        while t < duration - 1e-12 and status.reason() != _TERMINATED:
             signal_name = interrupts.requested()
             if signal_name:
                 stop_reason = (f"interrupted by {signal_name} at t = {context.get_time():.3f} s "
@@ -141,9 +139,8 @@ def run_station(station: Station, duration: float, progress: bool = True,
                            mininterval=0.2 if sys.stderr.isatty() else 15.0,
                            bar_format="{desc} {n:.2f}/{total:.2f} s |{bar}| wall {elapsed} "
                            "eta {remaining}")
-        else:
-            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                stop_reason = f"safety stop: {status.message()}"
+        if status.reason() == _TERMINATED:
+            stop_reason = f"safety stop: {status.message()}"
     wall = time.perf_counter() - start
     if bar is not None:
         bar.close()
