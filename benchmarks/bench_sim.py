@@ -28,7 +28,8 @@ from hfic_drake.arm import NUM_JOINTS, make_arm_model
 from hfic_drake.builder import add_scene, build_diagram
 from hfic_drake.resources import diagrams_dir
 from hfic_drake.compare import variant_scenario
-from hfic_drake.scenario import FlexibleJoint, load_scenario
+from hfic_drake.scenario import FlexibleJoint
+from hfic_drake.scenario_loader import load_scenario
 
 SCENARIOS = ("sim1_circle_flat", "exp3_cylinder_fast")
 

@@ -11,7 +11,7 @@ import time
 from hfic_drake.compare import compare
 from hfic_drake.reproduction import RESULTS
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 
 METRICS = ("force_rms_error_N", "force_max_error_N", "force_mean_error_N",
            "contact_loss_count", "max_penetration_m")

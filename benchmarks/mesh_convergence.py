@@ -39,7 +39,7 @@ from pydrake.systems.framework import DiagramBuilder
 from hfic_drake.arm import TCP_FRAME, TOOL_BODY
 from hfic_drake.builder import build_diagram
 from hfic_drake.resources import diagrams_dir, make_parser, models_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import run_station
 
 PAD_HINTS = [0.003, 0.004, 0.005, 0.0075, 0.01]  # [m], finest first

@@ -8,29 +8,7 @@ force has stayed above `threshold` for `dwell`; when it has stayed below `loss_t
 for `loss_timeout`, alpha returns to 0 the same way. The commanded torque is
 tau = (1 - alpha) tau_impedance + alpha tau_force.
 
-.. pydrake_system::
-
-    name: ActivationBlender
-    input_ports:
-    - measured_force
-    - impedance_actuation
-    - force_actuation
-    output_ports:
-    - actuation
-    - activation
-    - impedance_enabled
-
-- `measured_force` (1): F_Phi^ext [N], the measured constraint force.
-- `impedance_actuation` (7), `force_actuation` (7): the two controllers' torques [Nm].
-- `actuation` (7): the blended torque, with alpha of the last tick (computed from the
-  inputs, no extra delay; constant between ticks like the controllers' torques).
-- `activation` (1): alpha in [0, 1].
-- `impedance_enabled` (1): 0 once the hand-over is complete (alpha = 1 with no transition
-  under way), else 1; it feeds the impedance controller's `enabled` input. That controller
-  ticks at the same instants and so reads the previous tick's value: on a fallback it
-  resumes at the tick after the switch, where alpha first drops below 1 (at the switching
-  tick itself alpha is still exactly 1 and its held torque has weight 0), so the blended
-  torque is the one an always-running impedance controller would give.
+The LeafSystem is `ActivationBlender` (its ports in its docstring).
 """
 
 import dataclasses as dc
@@ -75,6 +53,33 @@ def activation_step(state: np.ndarray, force: float, t: float, period: float,
 
 
 class ActivationBlender(LeafSystem):
+    """Blends the approach's impedance torque into the force controller's by alpha.
+
+    .. pydrake_system::
+
+        name: ActivationBlender
+        input_ports:
+        - measured_force
+        - impedance_actuation
+        - force_actuation
+        output_ports:
+        - actuation
+        - activation
+        - impedance_enabled
+
+    - `measured_force` (1): F_Phi^ext [N], the measured constraint force.
+    - `impedance_actuation` (7), `force_actuation` (7): the two controllers' torques [Nm].
+    - `actuation` (7): the blended torque, with alpha of the last tick (computed from the
+      inputs, no extra delay; constant between ticks like the controllers' torques).
+    - `activation` (1): alpha in [0, 1].
+    - `impedance_enabled` (1): 0 once the hand-over is complete (alpha = 1 with no transition
+      under way), else 1; it feeds the impedance controller's `enabled` input. That controller
+      ticks at the same instants and so reads the previous tick's value: on a fallback it
+      resumes at the tick after the switch, where alpha first drops below 1 (at the switching
+      tick itself alpha is still exactly 1 and its held torque has weight 0), so the blended
+      torque is the one an always-running impedance controller would give.
+    """
+
     def __init__(self, settings: ActivationSettings, period: float):
         super().__init__()
         self._settings = settings

@@ -15,8 +15,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, JointActuatorIndex, SpatialInertia
 
 from .resources import make_parser
+from .scenario import NUM_JOINTS  # noqa: F401 (the schema's joint count, used with the arm)
 
-NUM_JOINTS = 7
 ARM_BASE_LINK = "lwr_link_0"
 FLANGE_FRAME = "lwr_flange"
 TOOL_BODY = "tool_body"

@@ -15,15 +15,14 @@ The plant is discrete at the torque-loop period; the controller is discrete at i
 every subsystem is named; visualization is added only when a Meshcat is passed.
 """
 
-import copy
 import dataclasses as dc
 
 import numpy as np
 from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer,
                               ProximityProperties, RoleAssign, Sphere)
 from pydrake.multibody.meshcat import ContactVisualizer
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, MatrixGain,
                                         Saturation)
 
@@ -40,11 +39,11 @@ from .kinematics import UnreachableError, solve_tcp_pose
 from .resources import make_parser
 from .safety import add_safety_monitor
 from .ft_sensor import WristForceTorqueSensor
-from .observer import MomentumObserver as MomentumObserverSystem
+from .observer import MomentumObserverSystem
 from .robot_model import RobotModel
 from .sensors import ContactWrenchSensor, SampledSensor
-from .torque_loop import make_torque_loop
-from .surfaces import Surface, surface_from_shape
+from .torque_loop import JointDrive, make_torque_loop
+from .surfaces import SurfaceGeometry, surface_from_shape
 from .visualization import add_desired_visuals
 from .trajectories import (DesiredForceSource, DesiredMotionSource, DesiredTrajectory,
                            ForceProfile, make_path)
@@ -70,7 +69,7 @@ class Station:
     plant: MultibodyPlant
     controller: object
     dynamics: ArmDynamics  # the controller's model of the arm
-    surface: Surface  # the constraint geometry the controller uses
+    surface: SurfaceGeometry  # the constraint geometry the controller uses
     trajectory: DesiredTrajectory
     force_profile: ForceProfile
     q0: np.ndarray
@@ -217,15 +216,19 @@ class Scene:
     plant: MultibodyPlant
     scene_graph: object
     arm: ArmHandles
-    surface: Surface  # the constraint geometry of the surface model
+    surface: SurfaceGeometry  # the constraint geometry of the surface model
+
+
+def drake_plant_config(scenario: sc.Scenario) -> MultibodyPlantConfig:
+    """Drake's plant settings of `scenario`, stepped at the torque-loop period."""
+    return MultibodyPlantConfig(time_step=1.0 / scenario.torque_loop_rate,
+                                **dc.asdict(scenario.plant_config))
 
 
 def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
     """The plant (discrete at the torque-loop period) with the arm, the tool and the welded
     surface, collision-filtered and finalized."""
-    plant_config = copy.copy(scenario.plant_config)
-    plant_config.time_step = 1.0 / scenario.torque_loop_rate
-    plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+    plant, scene_graph = AddMultibodyPlant(drake_plant_config(scenario), builder)
     robot = scenario.robot
     # With flexible joints the motors live in the torque loop: the links carry no rotor
     # inertia. With ideal torques the rigid joints carry the shaped motor inertia.
@@ -245,40 +248,220 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
                                             X_WB.rotation().matrix()))
 
 
-def _add_force_source(builder, scenario, scene, ground_truth, robot_model, saturation,
-                      flexible: bool, g0):
-    """The wrench the controllers see (`sensing.force_source`); returns its output port."""
-    source = scenario.sensing.force_source
+@dc.dataclass
+class Plan:
+    """What the controllers know before the run: their model of the arm, the desired motion
+    and force, and the initial joint angles (with the gravity torque that holds them)."""
+
+    model_plant: MultibodyPlant
+    dynamics: ArmDynamics
+    trajectory: DesiredTrajectory
+    force_profile: ForceProfile
+    q0: np.ndarray
+    g0: np.ndarray  # [Nm] the true gravity torque at q0
+
+
+def make_plan(scenario: sc.Scenario, surface: SurfaceGeometry) -> Plan:
+    """The controllers' model of the arm and the plan on `surface` (reachability checked)."""
+    robot = scenario.robot
+    model_plant, _ = make_arm_model(robot.arm_model, robot.tool_model,
+                                    robot.motor_inertia_scale)
+    dynamics = ArmDynamics(model_plant, scenario.controller_model.tool_mass_scale)
+    trajectory, force_profile, q0 = _plan_trajectory(scenario, dynamics, surface)
+    # The true gravity torque at q0: the model plant's default context has the true tool
+    # (only the controllers' contexts carry controller_model.tool_mass_scale).
+    context = model_plant.CreateDefaultContext()
+    model_plant.SetPositions(context, q0)
+    g0 = -model_plant.CalcGravityGeneralizedForces(context)
+    return Plan(model_plant=model_plant, dynamics=dynamics, trajectory=trajectory,
+                force_profile=force_profile, q0=q0, g0=g0)
+
+
+@dc.dataclass
+class Sources:
+    motion: OutputPort  # desired_motion (24)
+    force: OutputPort  # desired_force (1)
+
+
+def add_sources(builder: DiagramBuilder, plan: Plan) -> Sources:
+    """The desired TCP motion and the desired contact force, as functions of time."""
+    motion = builder.AddNamedSystem("desired_motion_source",
+                                    DesiredMotionSource(plan.trajectory))
+    force = builder.AddNamedSystem("desired_force_source",
+                                   DesiredForceSource(plan.force_profile))
+    return Sources(motion=motion.get_output_port(), force=force.get_output_port())
+
+
+@dc.dataclass
+class Sensing:
+    state: OutputPort  # the plant's true arm state [q; qdot]
+    measured_state: OutputPort  # what the controllers read (sampled and held, with noise)
+    contact_wrench: OutputPort  # the true wrench on the tool at the TCP (6)
+    robot_model: RobotModel  # the shared model evaluation of every tick
+
+
+def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
+                settings: ImpedanceSettings) -> Sensing:
+    """The true contact wrench, the joint state sensor and the controllers' shared model."""
+    plant, handles = scene.plant, scene.arm
+    tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
+    X_BT = plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()
+    contact = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
+        tool.index(), plant.GetCollisionGeometriesForBody(tool), X_BT))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    contact.GetInputPort("contact_results"))
+    builder.Connect(plant.get_body_poses_output_port(), contact.GetInputPort("body_poses"))
+    state = plant.get_state_output_port(handles.arm)
+    measured_state = state
     sensing = scenario.sensing
+    if sensing.measurement_delay:
+        sampler = builder.AddNamedSystem("joint_state_sensor", SampledSensor(
+            2 * NUM_JOINTS, 1.0 / scenario.controller_rate,
+            [sensing.position_noise_std] * NUM_JOINTS
+            + [sensing.velocity_noise_std] * NUM_JOINTS, sensing.seed,
+            initial=np.concatenate([plan.q0, np.zeros(NUM_JOINTS)])))
+        builder.Connect(state, sampler.get_input_port())
+        measured_state = sampler.get_output_port()
+    # One evaluation of the controllers' model per tick, read by every controller and the
+    # observer.
+    robot_model = builder.AddNamedSystem("robot_model", RobotModel(
+        plan.dynamics, scene.surface, settings.nullspace_joint,
+        max_condition=scenario.max_jbar_condition,
+        stop_on_singularity=scenario.stop_on_singularity))
+    builder.Connect(measured_state, robot_model.GetInputPort("estimated_state"))
+    return Sensing(state=state, measured_state=measured_state,
+                   contact_wrench=contact.get_output_port(), robot_model=robot_model)
+
+
+@dc.dataclass
+class Control:
+    controller: object  # the scenario's controller system
+    controllers: list  # every controller system (they all read the measured wrench)
+    command: OutputPort  # the commanded torque, before the torque limits
+    activation: OutputPort | None  # alpha of the activation blending (force controllers)
+
+
+def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
+                    settings: ImpedanceSettings, sources: Sources, sensing: Sensing) -> Control:
+    """The scenario's controller; a force controller gets its force loop, and with an
+    approach the approach's impedance controller and the activation blending."""
+    period = 1.0 / scenario.controller_rate
+    controllers = []
+
+    def add_controller(name, spec):
+        system = builder.AddNamedSystem(name, _make_controller(spec, scenario, plan.dynamics,
+                                                               settings))
+        for port in ("robot_terms", "task_space"):
+            builder.Connect(sensing.robot_model.GetOutputPort(port), system.GetInputPort(port))
+        builder.Connect(sources.motion, system.GetInputPort("desired_motion"))
+        builder.Connect(sources.force, system.GetInputPort("desired_force"))
+        controllers.append(system)
+        return system
+
+    c = scenario.controller
+    controller = add_controller("controller", c)
+    command = controller.GetOutputPort("actuation")
+    if not isinstance(c, sc.FORCE_CONTROLLERS):
+        return Control(controller=controller, controllers=controllers, command=command,
+                       activation=None)
+    select = np.zeros((1, NUM_JOINTS))
+    select[0, 0] = 1.0  # F_Phi^ext, the first of (F_Phi, F_x, F_v)^ext
+    measured_force = builder.AddNamedSystem("constraint_force_selector", MatrixGain(select))
+    builder.Connect(controller.GetOutputPort("external_task_force"),
+                    measured_force.get_input_port())
+    if isinstance(c, sc.HybridForceImpedance):
+        pi = builder.AddNamedSystem("force_pi", ForcePIController(
+            kp=c.force_pi.kp, ki=c.force_pi.ki, period=period,
+            integral_limit=c.force_pi.integral_limit,
+            contact_threshold=c.force_pi.contact_threshold))
+        builder.Connect(measured_force.get_output_port(), pi.GetInputPort("measured_force"))
+        builder.Connect(sources.force, pi.GetInputPort("desired_force"))
+        builder.Connect(pi.GetOutputPort("force_feedback"),
+                        controller.GetInputPort("force_feedback"))
+        integrator = pi.GetInputPort("activation")  # the force loop's conditional integration
+    else:
+        integrator = controller.GetInputPort("activation")
+    if scenario.approach is None:
+        activation = builder.AddNamedSystem("full_activation",
+                                            ConstantVectorSource([1.0])).get_output_port()
+    else:
+        # The approach's impedance controller closes contact; the blender hands over.
+        approach = add_controller("approach_controller", scenario.approach.controller)
+        a = scenario.approach.activation
+        blender = builder.AddNamedSystem("activation_blender", ActivationBlender(
+            ActivationSettings(threshold=a.threshold, dwell=a.dwell, blend_time=a.blend_time,
+                               loss_threshold=a.loss_threshold, loss_timeout=a.loss_timeout),
+            period=period))
+        builder.Connect(measured_force.get_output_port(),
+                        blender.GetInputPort("measured_force"))
+        builder.Connect(approach.GetOutputPort("actuation"),
+                        blender.GetInputPort("impedance_actuation"))
+        builder.Connect(command, blender.GetInputPort("force_actuation"))
+        # After the hand-over the approach's controller idles (and resumes on a fallback).
+        builder.Connect(blender.GetOutputPort("impedance_enabled"),
+                        approach.GetInputPort("enabled"))
+        command = blender.GetOutputPort("actuation")
+        activation = blender.GetOutputPort("activation")
+    builder.Connect(activation, integrator)
+    return Control(controller=controller, controllers=controllers, command=command,
+                   activation=activation)
+
+
+@dc.dataclass
+class Actuation:
+    limited: OutputPort  # the commanded torque after the torque limits
+    applied: OutputPort  # the plant's joint torque (the torque loop's link torque)
+
+
+def add_actuation(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
+                  command: OutputPort, limits: dict) -> Actuation:
+    """Torque limits, then the torque loop (ideal, or the 3 kHz flexible joints), into the
+    plant."""
+    saturation = builder.AddNamedSystem("torque_limits",
+                                        Saturation(-limits["torque"], limits["torque"]))
+    builder.Connect(command, saturation.get_input_port())
+    applied = saturation.get_output_port()
+    if isinstance(scenario.torque_loop, sc.FlexibleJoint):
+        drive = JointDrive(scenario.torque_loop.drive, scenario.robot.motor_inertia_scale)
+        loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
+            drive, 1.0 / scenario.torque_loop_rate, plan.q0, plan.g0))
+        builder.Connect(applied, loop.GetInputPort("commanded_torque"))
+        builder.Connect(scene.plant.get_state_output_port(scene.arm.arm),
+                        loop.GetInputPort("link_state"))
+        applied = loop.GetOutputPort("link_torque")
+    builder.Connect(applied, scene.plant.get_actuation_input_port(scene.arm.arm))
+    return Actuation(limited=saturation.get_output_port(), applied=applied)
+
+
+def add_force_source(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene,
+                     sensing: Sensing, actuation: Actuation, g0) -> OutputPort:
+    """The wrench the controllers see (`sensing.force_source`): the momentum observer, the
+    wrist force-torque sensor, or the true contact wrench."""
+    source = scenario.sensing.force_source
+    config = scenario.sensing
     period = 1.0 / scenario.controller_rate
     plant, arm = scene.plant, scene.arm.arm
     if isinstance(source, sc.GroundTruth):
-        return ground_truth.get_output_port()
+        return sensing.contact_wrench
     if isinstance(source, sc.WristFTSensor):
-        ft = builder.AddNamedSystem("wrist_ft_sensor", WristForceTorqueSensor(
-            plant, period, [source.torque_noise_std] * 3 + [source.force_noise_std] * 3,
-            cutoff_hz=source.cutoff_hz or None, seed=sensing.seed))
-        for name, port in [("reaction_forces", plant.get_reaction_forces_output_port()),
-                           ("body_poses", plant.get_body_poses_output_port()),
-                           ("body_spatial_velocities",
-                            plant.get_body_spatial_velocities_output_port()),
-                           ("body_spatial_accelerations",
-                            plant.get_body_spatial_accelerations_output_port())]:
-            builder.Connect(port, ft.GetInputPort(name))
-        return ft.GetOutputPort("wrench")
+        return WristForceTorqueSensor.AddToBuilder(
+            builder, plant, period, noise_std=[source.torque_noise_std] * 3
+            + [source.force_noise_std] * 3, cutoff_hz=source.cutoff_hz or None,
+            seed=config.seed).GetOutputPort("wrench")
     # The observer is the controller's software: it reads the controller's (possibly wrong)
     # model of the links; with flexible joints the links carry no motor inertia and the
     # measured link torque is the plant's net actuation, averaged over the step.
+    flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
+    robot_model = sensing.robot_model
     observer = builder.AddNamedSystem("momentum_observer", MomentumObserverSystem(
         period, source.gain, include_coriolis=source.include_coriolis,
         torque_sampling="trapezoid" if flexible else "zoh",
         rotor_inertia=(reflected_inertia(robot_model.dynamics.plant) if flexible
                        else None)))
-    torque = (plant.get_net_actuation_output_port(arm) if flexible
-              else saturation.get_output_port())
-    if sensing.measurement_delay:
+    torque = plant.get_net_actuation_output_port(arm) if flexible else actuation.limited
+    if config.measurement_delay:
         torque_sensor = builder.AddNamedSystem("joint_torque_sensor", SampledSensor(
-            NUM_JOINTS, period, [sensing.torque_noise_std] * NUM_JOINTS, sensing.seed + 1,
+            NUM_JOINTS, period, [config.torque_noise_std] * NUM_JOINTS, config.seed + 1,
             initial=g0))
         builder.Connect(torque, torque_sensor.get_input_port())
         torque = torque_sensor.get_output_port()
@@ -288,159 +471,68 @@ def _add_force_source(builder, scenario, scene, ground_truth, robot_model, satur
     return observer.GetOutputPort("external_wrench")
 
 
+def add_loggers(builder: DiagramBuilder, log_rate: float, ports: dict) -> dict:
+    """A VectorLogSink at the log rate for each named output port (None: not logged)."""
+    loggers = {}
+    for name, port in ports.items():
+        if port is not None:
+            loggers[name] = LogVectorOutput(port, builder, 1.0 / log_rate)
+            loggers[name].set_name(f"log_{name}")
+    return loggers
+
+
 def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
-    """Builds the whole diagram of `scenario`; adds Meshcat visualization if given."""
+    """Builds the whole diagram of `scenario`; adds Meshcat visualization if given.
+
+    The diagram is named for its controller and exports `state` (the arm's [q; qdot]),
+    `actuation` (the joint torque applied to the plant), `commanded_torque`,
+    `contact_wrench` (the true one) and `measured_wrench` (what the controllers see)."""
     builder = DiagramBuilder()
+    # The plant with the arm, the tool and the surface, at the torque-loop period.
     scene = add_scene(builder, scenario)
-    plant, scene_graph, handles, surface = (scene.plant, scene.scene_graph, scene.arm,
-                                            scene.surface)
-    robot = scenario.robot
-
-    model_plant, _ = make_arm_model(robot.arm_model, robot.tool_model,
-                                    robot.motor_inertia_scale)
-    dynamics = ArmDynamics(model_plant, scenario.controller_model.tool_mass_scale)
-    trajectory, force_profile, q0 = _plan_trajectory(scenario, dynamics, surface)
-    plant.SetDefaultPositions(handles.arm, q0)
-
-    motion = builder.AddNamedSystem("desired_motion_source", DesiredMotionSource(trajectory))
-    force = builder.AddNamedSystem("desired_force_source", DesiredForceSource(force_profile))
-    tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
-    X_BT = plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()
-    sensor = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
-        tool.index(), plant.GetCollisionGeometriesForBody(tool), X_BT))
-    builder.Connect(plant.get_contact_results_output_port(),
-                    sensor.GetInputPort("contact_results"))
-    builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
-    state = plant.get_state_output_port(handles.arm)
-    sensing = scenario.sensing
-    period = 1.0 / scenario.controller_rate
-    measured_state = state
-    if sensing.measurement_delay:
-        sampler = builder.AddNamedSystem("joint_state_sensor", SampledSensor(
-            2 * NUM_JOINTS, period, [sensing.position_noise_std] * NUM_JOINTS
-            + [sensing.velocity_noise_std] * NUM_JOINTS, sensing.seed,
-            initial=np.concatenate([q0, np.zeros(NUM_JOINTS)])))
-        builder.Connect(state, sampler.get_input_port())
-        measured_state = sampler.get_output_port()
-    # One evaluation of the controllers' model per tick, read by every controller and the
-    # observer.
-    settings = _impedance_settings(scenario.impedance, q0)
-    robot_model = builder.AddNamedSystem("robot_model", RobotModel(
-        dynamics, surface, settings.nullspace_joint,
-        max_condition=scenario.max_jbar_condition,
-        stop_on_singularity=scenario.stop_on_singularity))
-    builder.Connect(measured_state, robot_model.GetInputPort("estimated_state"))
-    controllers = []
-
-    def add_controller(name, spec):
-        system = builder.AddNamedSystem(name, _make_controller(spec, scenario, dynamics, settings))
-        for port in ("robot_terms", "task_space"):
-            builder.Connect(robot_model.GetOutputPort(port), system.GetInputPort(port))
-        builder.Connect(motion.get_output_port(), system.GetInputPort("desired_motion"))
-        builder.Connect(force.get_output_port(), system.GetInputPort("desired_force"))
-        controllers.append(system)
-        return system
-
-    c = scenario.controller
-    controller = add_controller("controller", c)
-    command = controller.GetOutputPort("actuation")
-    activation = None
-    integrators = []  # inputs of the force loops' conditional integration
-    if isinstance(c, (sc.HybridForceImpedance, sc.Conventional)):
-        select = np.zeros((1, NUM_JOINTS))
-        select[0, 0] = 1.0  # F_Phi^ext, the first of (F_Phi, F_x, F_v)^ext
-        measured_force = builder.AddNamedSystem("constraint_force_selector",
-                                                MatrixGain(select))
-        builder.Connect(controller.GetOutputPort("external_task_force"),
-                        measured_force.get_input_port())
-        if isinstance(c, sc.HybridForceImpedance):
-            pi = builder.AddNamedSystem("force_pi", ForcePIController(
-                kp=c.force_pi.kp, ki=c.force_pi.ki, period=period,
-                integral_limit=c.force_pi.integral_limit,
-                contact_threshold=c.force_pi.contact_threshold))
-            builder.Connect(measured_force.get_output_port(), pi.GetInputPort("measured_force"))
-            builder.Connect(force.get_output_port(), pi.GetInputPort("desired_force"))
-            builder.Connect(pi.GetOutputPort("force_feedback"),
-                            controller.GetInputPort("force_feedback"))
-            integrators.append(pi.GetInputPort("activation"))
-        else:
-            integrators.append(controller.GetInputPort("activation"))
-        if scenario.approach is not None:
-            # The approach's impedance controller closes contact; the blender hands over.
-            approach = add_controller("approach_controller", scenario.approach.controller)
-            a = scenario.approach.activation
-            blender = builder.AddNamedSystem("activation_blender", ActivationBlender(
-                ActivationSettings(threshold=a.threshold, dwell=a.dwell,
-                                   blend_time=a.blend_time, loss_threshold=a.loss_threshold,
-                                   loss_timeout=a.loss_timeout), period=period))
-            builder.Connect(measured_force.get_output_port(),
-                            blender.GetInputPort("measured_force"))
-            builder.Connect(approach.GetOutputPort("actuation"),
-                            blender.GetInputPort("impedance_actuation"))
-            builder.Connect(command, blender.GetInputPort("force_actuation"))
-            # After the hand-over the approach's controller idles (and resumes on a fallback).
-            builder.Connect(blender.GetOutputPort("impedance_enabled"),
-                            approach.GetInputPort("enabled"))
-            command = blender.GetOutputPort("actuation")
-            activation = blender.GetOutputPort("activation")
-        else:
-            activation = builder.AddNamedSystem("full_activation",
-                                                ConstantVectorSource([1.0])).get_output_port()
-        for port in integrators:
-            builder.Connect(activation, port)
-    limits = joint_limits(plant)
-    saturation = builder.AddNamedSystem("torque_limits",
-                                        Saturation(-limits["torque"], limits["torque"]))
-    builder.Connect(command, saturation.get_input_port())
+    # The controllers' model of the arm and the desired motion and force (checked reachable).
+    plan = make_plan(scenario, scene.surface)
+    scene.plant.SetDefaultPositions(scene.arm.arm, plan.q0)
+    settings = _impedance_settings(scenario.impedance, plan.q0)
+    sources = add_sources(builder, plan)
+    # The true contact wrench, the sampled joint state and the shared model evaluation.
+    sensing = add_sensing(builder, scenario, scene, plan, settings)
+    # The controller, its force loop and the activation blending.
+    control = add_controllers(builder, scenario, plan, settings, sources, sensing)
     # Safety reflexes every controller tick (safety.py): the true state, the command before
     # the torque limits, the true contact wrench.
-    add_safety_monitor(builder, scenario.safety, limits, period, state, command,
-                       sensor.get_output_port())
-    applied = saturation.get_output_port()
-    flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
-    # The true gravity torque at q0: the model plant's default context has the true tool
-    # (only the controllers' contexts carry controller_model.tool_mass_scale).
-    model_context = model_plant.CreateDefaultContext()
-    model_plant.SetPositions(model_context, q0)
-    g0 = -model_plant.CalcGravityGeneralizedForces(model_context)
-    if flexible:
-        loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
-            scenario.torque_loop.drive, 1.0 / scenario.torque_loop_rate, q0, g0))
-        builder.Connect(applied, loop.GetInputPort("commanded_torque"))
-        builder.Connect(state, loop.GetInputPort("link_state"))
-        applied = loop.GetOutputPort("link_torque")
-    builder.Connect(applied, plant.get_actuation_input_port(handles.arm))
-
-    wrench = _add_force_source(builder, scenario, scene, sensor, robot_model, saturation,
-                               flexible, g0)
-    for system in controllers:
+    limits = joint_limits(scene.plant)
+    add_safety_monitor(builder, scenario.safety, limits, 1.0 / scenario.controller_rate,
+                       sensing.state, control.command, sensing.contact_wrench)
+    # Torque limits and the torque loop into the plant.
+    actuation = add_actuation(builder, scenario, scene, plan, control.command, limits)
+    # The wrench the controllers see.
+    wrench = add_force_source(builder, scenario, scene, sensing, actuation, plan.g0)
+    for system in control.controllers:
         builder.Connect(wrench, system.GetInputPort("measured_wrench"))
-
-    log_period = 1.0 / scenario.log_rate
-    loggers = {}
-    for name, port in [("state", state),
-                       ("commanded_torque", command),
-                       ("applied_torque", applied),
-                       ("contact_wrench", sensor.get_output_port()),
-                       ("measured_wrench", wrench),
-                       ("desired_motion", motion.get_output_port()),
-                       ("desired_force", force.get_output_port()),
-                       ("diagnostics", controller.GetOutputPort("diagnostics")),
-                       ("activation", activation)]:
-        if port is None:
-            continue
-        loggers[name] = LogVectorOutput(port, builder, log_period)
-        loggers[name].set_name(f"log_{name}")
-
+    loggers = add_loggers(builder, scenario.log_rate, {
+        "state": sensing.state, "commanded_torque": control.command,
+        "applied_torque": actuation.applied, "contact_wrench": sensing.contact_wrench,
+        "measured_wrench": wrench, "desired_motion": sources.motion,
+        "desired_force": sources.force,
+        "diagnostics": control.controller.GetOutputPort("diagnostics"),
+        "activation": control.activation})
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
-        ContactVisualizer.AddToBuilder(builder, plant, meshcat)
-        add_desired_visuals(builder, meshcat, trajectory, motion.get_output_port(),
-                            force.get_output_port())
+        MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
+        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat)
+        add_desired_visuals(builder, meshcat, plan.trajectory, sources.motion, sources.force)
+    for name, port in [("state", sensing.state), ("actuation", actuation.applied),
+                       ("commanded_torque", control.command),
+                       ("contact_wrench", sensing.contact_wrench),
+                       ("measured_wrench", wrench)]:
+        builder.ExportOutput(port, name)
 
     diagram = builder.Build()
-    diagram.set_name("hfic_" + type(c).__name__)
-    return Station(scenario=scenario, diagram=diagram, plant=plant, controller=controller,
-                   dynamics=dynamics, surface=surface, trajectory=trajectory,
-                   force_profile=force_profile, q0=q0, loggers=loggers, limits=limits,
-                   pad=_pad_geometry(plant, scene_graph, tool, X_BT))
+    diagram.set_name("hfic_" + type(scenario.controller).__name__)
+    tool = scene.plant.GetBodyByName(TOOL_BODY, scene.arm.tool)
+    X_BT = scene.plant.GetFrameByName(TCP_FRAME, scene.arm.tool).GetFixedPoseInBodyFrame()
+    return Station(scenario=scenario, diagram=diagram, plant=scene.plant,
+                   controller=control.controller, dynamics=plan.dynamics,
+                   surface=scene.surface, trajectory=plan.trajectory,
+                   force_profile=plan.force_profile, q0=plan.q0, loggers=loggers,
+                   limits=limits, pad=_pad_geometry(scene.plant, scene.scene_graph, tool, X_BT))

@@ -28,12 +28,13 @@ import time
 from pathlib import Path
 
 from . import interrupts
-from .metrics import ENVELOPE_MARK, summary
+from .metrics import summary
+from .report import format_comparison, format_summary
 from .resources import diagrams_dir
 from .executor import TasksInterrupted
 from .robot_model import SingularityError
-from .scenario import (DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, load_scenario,
-                       range_error)
+from .scenario import DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, range_error
+from .scenario_loader import load_scenario
 from .simulation import Interrupted
 
 EXIT_NUMERICAL_FAULT, EXIT_USER_ERROR, EXIT_SAFETY, EXIT_INTERRUPTED = 1, 2, 3, 130
@@ -41,74 +42,16 @@ _SHOWN_VIOLATIONS = 20  # lines of the warning block; --json has them all
 
 DEFAULT_SCENARIO = diagrams_dir() / "approach_flat.yaml"
 
-_SUMMARY_ROWS = [
-    ("controller", "controller", "{}"),
-    ("duration_s", "simulated time [s]", "{:.3f}"),
-    ("wall_time_s", "wall time [s]", "{:.2f}"),
-    ("realtime_factor", "real-time factor", "{:.3f}"),
-    ("mean_contact_force_N", "mean contact force [N]", "{:.3f}"),
-    ("max_contact_force_N", "max contact force [N]", "{:.3f}"),
-    ("final_contact_force_N", "final contact force [N]", "{:.3f}"),
-    ("max_joint_speed_rad_s", "max joint speed [rad/s]", "{:.3f}"),
-    ("max_tcp_speed_m_s", "max TCP speed [m/s]", "{:.3f}"),
-    ("max_jbar_condition", "max cond(J_bar)", "{:.1f}"),
-]
-
-
-def format_summary(values: dict) -> str:
-    width = max(len(label) for _, label, _ in _SUMMARY_ROWS)
-    return "\n".join(f"  {label:<{width}}  {fmt.format(values[key])}"
-                     for key, label, fmt in _SUMMARY_ROWS)
-
-
-COMPARISON_ROWS = [
-    ("force_rms_error_N", "force RMS error [N]", "{:.4f}"),
-    ("force_max_error_N", "force max error [N]", "{:.4f}"),
-    ("force_mean_error_N", "force mean error [N]", "{:+.4f}"),
-    ("min_force_N", "min force [N]", "{:.3f}"),
-    ("contact_loss_count", "contact-loss phases", "{:d}"),
-    ("contact_loss_time_s", "contact-loss time [s]", "{:.3f}"),
-    ("lift_off_count", "lift-offs (gap > 1 mm)", "{:d}"),
-    ("max_lift_off_m", "max pad gap [m]", "{:.4f}"),
-    ("reimpact_count", "re-impacts", "{:d}"),
-    ("max_reimpact_force_N", "max re-impact force [N]", "{:.3f}"),
-    ("activation_fallback_count", "activation fallbacks", "{:d}"),
-    ("max_penetration_m", "max pad compression [m]", "{:.4f}"),
-    ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}"),
-    ("tracking_max_error_m", "tracking max error [m]", "{:.4f}"),
-    ("peak_tcp_speed_m_s", "peak TCP speed [m/s]", "{:.3f}"),
-    ("peak_tcp_angular_speed_rad_s", "peak TCP angular speed [rad/s]", "{:.3f}"),
-    ("peak_joint_speed_norm_rad_s", "peak ||qdot|| [rad/s]", "{:.3f}"),
-    ("torque_saturation_time_s", "torque saturation [s]", "{:.3f}"),
-    ("velocity_saturation_time_s", "velocity saturation [s]", "{:.3f}"),
-]
-
-
-def format_comparison(table: dict[str, dict]) -> str:
-    """Rows: metrics; columns: variants. A run that left the robot's envelope (joint speed
-    or torque at its limit) is marked in its column header and named below the table."""
-    flagged = {n: m["envelope_violation"] for n, m in table.items() if m["envelope_violation"]}
-    names = [f"{n} {ENVELOPE_MARK}" if n in flagged else n for n in table]
-    width = max(len(label) for _, label, _ in COMPARISON_ROWS)
-    col = max(12, *(len(n) for n in names))
-    lines = [f"  {'':<{width}}  " + "  ".join(f"{n:>{col}}" for n in names)]
-    for key, label, fmt in COMPARISON_ROWS:
-        lines.append(f"  {label:<{width}}  " + "  ".join(
-            f"{fmt.format(m[key]):>{col}}" for m in table.values()))
-    lines += [f"  {ENVELOPE_MARK} {n}: left the robot's envelope ({why}); not a valid run"
-              for n, why in flagged.items()]
-    return "\n".join(lines)
-
-
 @contextlib.contextmanager
 def _noted(message: str, after: float = 1.0):
-    """Prints `message` on stderr if the block is still running after `after` seconds."""
+    """Prints `message` on stderr if the block is still running after `after` seconds (or
+    has not yet called the cancel function it is given)."""
     timer = threading.Timer(after, lambda: print(f"{message} ...", file=sys.stderr,
                                                  flush=True))
     timer.daemon = True
     timer.start()
     try:
-        yield
+        yield timer.cancel
     finally:
         timer.cancel()
 
@@ -166,17 +109,6 @@ def _load(args):
 
 def _source(args) -> str:
     return args.scenario + (" with --scenario-text" if args.scenario_text else "")
-
-
-def _build(args, scenario, meshcat=None):
-    """build_diagram, its ScenarioErrors (e.g. an unreachable path) naming the source."""
-    from .builder import build_diagram
-
-    try:
-        with _noted("building the diagram"):
-            return build_diagram(scenario, meshcat=meshcat)
-    except ScenarioError as e:
-        raise ScenarioError(f"{_source(args)}: {e}") from None
 
 
 def _variants(args, scenario):
@@ -444,7 +376,7 @@ def _add_scenario_arguments(parser):
 
 def _run(args) -> int:
     # Imported here so that `hfic --help` answers without loading Drake's systems.
-    from .simulation import run_station
+    from .simulation import simulate
 
     from . import visualization
 
@@ -455,19 +387,23 @@ def _run(args) -> int:
             meshcat = visualization.start_meshcat(port=args.meshcat_port)
         except RuntimeError as e:
             raise ScenarioError(f"--meshcat-port {args.meshcat_port}: {e}") from None
-    station = _build(args, scenario, meshcat)
-    if args.graphviz:
-        _write(args.graphviz, station.diagram.GetGraphvizString(max_depth=2))
-        print(f"wrote the diagram's Graphviz to {args.graphviz}")
-    print(f"simulating {args.scenario} for {scenario.duration:.3f} s ...", flush=True)
-    hook = None if meshcat is None else visualization.recording_hook(
-        meshcat, set_visualizations_while_recording=args.meshcat)
-    result = run_station(station, scenario.duration, before_run=hook)
+
+    def built(station):
+        built_note()
+        if args.graphviz:
+            _write(args.graphviz, station.diagram.GetGraphvizString(max_depth=2))
+            print(f"wrote the diagram's Graphviz to {args.graphviz}")
+        print(f"simulating {args.scenario} for {scenario.duration:.3f} s ...", flush=True)
+
+    try:
+        with _noted("building the diagram") as built_note:
+            result = simulate(scenario, meshcat=meshcat, html=args.html, live=args.meshcat,
+                              on_built=built)
+    except ScenarioError as e:  # from the builder (e.g. an unreachable path)
+        raise ScenarioError(f"{_source(args)}: {e}") from None
     if args.html:
-        size = visualization.record_to_html(meshcat, args.html)
-        print(f"wrote the playback page to {args.html} ({size / 1e6:.2f} MB)")
-    elif meshcat is not None:
-        visualization.publish_recording(meshcat)
+        print(f"wrote the playback page to {args.html} "
+              f"({Path(args.html).stat().st_size / 1e6:.2f} MB)")
     values = summary(result)
     print(format_summary(values))
     log = result.save(_log_path(args))

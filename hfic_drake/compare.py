@@ -10,13 +10,12 @@ scenario) on the same trajectory and returns the results with `metrics.compariso
 from pathlib import Path
 
 from . import visualization
-from .builder import build_diagram
 from .executor import gather, scenario_from_text, simulate_text, total_threads
 from .metrics import comparison_metrics
 from .overrides import with_overrides
-from .scenario import (Scenario, ScenarioError, apply_scenario_text, dump_scenario,
-                       path_start_time)
-from .simulation import Interrupted, SimulationResult, run_station, simulate
+from .scenario import Scenario, ScenarioError, path_start_time
+from .scenario_loader import apply_scenario_text, dump_scenario
+from .simulation import Interrupted, SimulationResult, simulate
 from .speed_study import SpeedCurve
 
 
@@ -57,22 +56,15 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     for name in names:
         log(f"running variant '{name}' ...")
         variant = variant_scenario(scenario, name)
+        page = None if html_dir is None else Path(html_dir) / f"{name}.html"
         try:
-            if html_dir is None:
-                result = simulate(variant, progress=progress)
-            else:
-                meshcat = visualization.start_meshcat(port=0)
-                station = build_diagram(variant, meshcat=meshcat)
-                result = run_station(station, variant.duration, progress,
-                                     before_run=visualization.recording_hook(meshcat))
+            result = simulate(variant, progress=progress, html=page, meshcat=(
+                None if page is None else visualization.start_meshcat(port=0)))
         except Interrupted as e:
             raise _in_run(e, name, f"variant '{name}'; done: {', '.join(runs) or 'none'}") \
                 from None
-        if html_dir is not None:
-            page = Path(html_dir) / f"{name}.html"
-            page.parent.mkdir(parents=True, exist_ok=True)
-            size = visualization.record_to_html(meshcat, page)
-            log(f"wrote the playback page {page} ({size / 1e6:.2f} MB)")
+        if page is not None:
+            log(f"wrote the playback page {page} ({page.stat().st_size / 1e6:.2f} MB)")
         runs[name] = (result, comparison_metrics(result))
     return runs
 

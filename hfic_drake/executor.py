@@ -77,7 +77,9 @@ def scenario_from_text(scenario_yaml: str):
     which only the typed reader resolves."""
     from pydrake.common.yaml import yaml_load_typed
 
-    from .scenario import Scenario, validate_scenario
+    from .scenario import Scenario
+
+    from .scenario_loader import validate_scenario
 
     scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml, defaults=Scenario(),
                                retain_map_defaults=False)

@@ -1,24 +1,5 @@
 """The optional PI force loop of the seed, eq. (20), as its own LeafSystem.
 
-.. pydrake_system::
-
-    name: ForcePIController
-    input_ports:
-    - measured_force
-    - desired_force
-    - activation
-    output_ports:
-    - force_feedback
-
-- `measured_force` (1): F_Phi^ext, the measured constraint force (the controller's
-  `external_task_force`, first component) [N].
-- `desired_force` (1): F^des(t) [N].
-- `activation` (1): alpha of the activation blending (1 without an approach): the integral
-  advances by alpha e dt, so it does not wind up while the impedance controller closes
-  contact (conditional integration).
-- `force_feedback` (1): F_PI = -k_P e - k_I int e, e = F_Phi^ext - F^des, to be added to
-  F_Phi^ctrl (the hybrid controller's `force_feedback` input).
-
 The integral is discrete state, advanced at the controller rate. Anti-windup clamps
 |k_I int e| to `integral_limit`; while the measured force is below `contact_threshold` (no
 contact) the integral is held at zero, so it restarts clean on the next touch. With
@@ -31,6 +12,28 @@ from .control_laws import advance_integral, force_pi
 
 
 class ForcePIController(LeafSystem):
+    """The PI force loop (20) at the controller rate.
+
+    .. pydrake_system::
+
+        name: ForcePIController
+        input_ports:
+        - measured_force
+        - desired_force
+        - activation
+        output_ports:
+        - force_feedback
+
+    - `measured_force` (1): F_Phi^ext, the measured constraint force (the controller's
+      `external_task_force`, first component) [N].
+    - `desired_force` (1): F^des(t) [N].
+    - `activation` (1): alpha of the activation blending (1 without an approach): the integral
+      advances by alpha e dt, so it does not wind up while the impedance controller closes
+      contact (conditional integration).
+    - `force_feedback` (1): F_PI = -k_P e - k_I int e, e = F_Phi^ext - F^des, to be added to
+      F_Phi^ctrl (the hybrid controller's `force_feedback` input).
+    """
+
     def __init__(self, kp: float, ki: float, period: float, integral_limit: float,
                  contact_threshold: float):
         super().__init__()

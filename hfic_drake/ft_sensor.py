@@ -14,24 +14,6 @@ so f_E = m (a_Bcm - g) - f_J and n_E@Bcm = I alpha + omega x I omega - n_J - p_B
 then shifted to the TCP: n_E@T = n_E@Bcm + p_TBcm x f_E. `tool_external_wrench` is that
 math; `WristForceTorqueSensor` is the LeafSystem around it.
 
-.. pydrake_system::
-
-    name: WristForceTorqueSensor
-    input_ports:
-    - reaction_forces
-    - body_poses
-    - body_spatial_velocities
-    - body_spatial_accelerations
-    output_ports:
-    - wrench
-
-- `reaction_forces`: the plant's `get_reaction_forces_output_port()`.
-- `body_poses`, `body_spatial_velocities`, `body_spatial_accelerations`: the plant's
-  `get_body_poses_output_port()`, `get_body_spatial_velocities_output_port()`,
-  `get_body_spatial_accelerations_output_port()`.
-- `wrench` (6): [m; f] exerted on the tool by the environment, at the TCP, world frame (the
-  convention of sensors.ContactWrenchSensor and of the controllers' `measured_wrench`).
-
 Timing: the output is discrete state, sampled every `period` from t = 0 (zero-order hold).
 With sampled output ports (MultibodyPlantConfig.use_sampled_output_ports, Drake's default)
 the plant's step at a shared instant runs before the other discrete updates, so a sample
@@ -87,7 +69,27 @@ def tool_external_wrench(R_WB: np.ndarray, p_WBo: np.ndarray, F_J_Jc: np.ndarray
 
 
 class WristForceTorqueSensor(LeafSystem):
-    """See the module docstring for the ports, the math and the timing."""
+    """The wrench on the tool at the TCP from the flange joint's reaction (the module docstring
+    has the math and the timing).
+
+    .. pydrake_system::
+
+        name: WristForceTorqueSensor
+        input_ports:
+        - reaction_forces
+        - body_poses
+        - body_spatial_velocities
+        - body_spatial_accelerations
+        output_ports:
+        - wrench
+
+    - `reaction_forces`: the plant's `get_reaction_forces_output_port()`.
+    - `body_poses`, `body_spatial_velocities`, `body_spatial_accelerations`: the plant's
+      `get_body_poses_output_port()`, `get_body_spatial_velocities_output_port()`,
+      `get_body_spatial_accelerations_output_port()`.
+    - `wrench` (6): [m; f] exerted on the tool by the environment, at the TCP, world frame (the
+      convention of sensors.ContactWrenchSensor and of the controllers' `measured_wrench`).
+    """
 
     def __init__(self, plant: MultibodyPlant, period: float, noise_std=0.0,
                  cutoff_hz: float | None = None, seed: int = 0, tool_body: str = TOOL_BODY,
@@ -137,6 +139,21 @@ class WristForceTorqueSensor(LeafSystem):
         self._initialized_index = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareStateOutputPort("wrench", self._wrench_index)
+
+    @staticmethod
+    def AddToBuilder(builder, plant: MultibodyPlant, period: float, name: str = "wrist_ft_sensor",
+                     **kwargs) -> "WristForceTorqueSensor":
+        """Adds a sensor on `plant` (already in `builder`; `kwargs` as for the constructor)
+        under `name`, with its four inputs connected to the plant's output ports."""
+        sensor = builder.AddNamedSystem(name, WristForceTorqueSensor(plant, period, **kwargs))
+        for port, plant_port in [
+                ("reaction_forces", plant.get_reaction_forces_output_port()),
+                ("body_poses", plant.get_body_poses_output_port()),
+                ("body_spatial_velocities", plant.get_body_spatial_velocities_output_port()),
+                ("body_spatial_accelerations",
+                 plant.get_body_spatial_accelerations_output_port())]:
+            builder.Connect(plant_port, sensor.GetInputPort(port))
+        return sensor
 
     def compensated_wrench(self, context) -> np.ndarray:
         """The noise-free, unfiltered external wrench from the current inputs."""

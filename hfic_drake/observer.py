@@ -27,7 +27,7 @@ so the mean external torque over the step is
 with the integral of the smooth state term h by the trapezoid rule (second order in T), and
 tau_step_k the mean measured torque over the step: the trapezoid (tau_k + tau_k+1) / 2 for a
 continuously varying torque signal, or tau_k+1 alone for a zero-order-hold torque refreshed
-at the sampling instants ("zoh", see `MomentumObserver`: the trapezoid would be skewed by
+at the sampling instants ("zoh", see `MomentumObserverSystem`: the trapezoid would be skewed by
 half a sample, an error T/2 dtau/dt). Holding tau_ext at that mean over the step and
 integrating r_dot = K_O (tau_ext - r) exactly (zero-order hold) gives
 
@@ -46,7 +46,7 @@ with the integral by the rectangle rule in r and a gain that saturates at 1 / T.
 estimate at t_k+1 is the mean over [t_k, t_k+1], and as a low-pass of bandwidth K_O it lags
 a changing tau_ext by about 1 / K_O.
 
-The pure functions below are the math; `MomentumObserver` is the LeafSystem around them.
+The pure functions below are the math; `MomentumObserverSystem` is the LeafSystem around them.
 """
 
 import numpy as np
@@ -84,7 +84,7 @@ def torque_over_step(tau_prev: np.ndarray, tau: np.ndarray, sampling: str) -> np
     """The mean measured torque over a step from its samples at both ends: "trapezoid" for
     a continuously varying torque, "zoh" for a zero-order hold refreshed at the sampling
     instants, whose sample at the end of a step is what acted during it (see
-    `MomentumObserver`)."""
+    `MomentumObserverSystem`)."""
     if sampling == "trapezoid":
         return 0.5 * (tau_prev + tau)
     if sampling == "zoh":
@@ -116,12 +116,12 @@ def wrench_from_joint_torque(J: np.ndarray, tau_ext: np.ndarray,
     return U @ ((s / (s ** 2 + damping ** 2)) * (Vt @ tau_ext))
 
 
-class MomentumObserver(LeafSystem):
+class MomentumObserverSystem(LeafSystem):
     """Generalized-momentum observer at a fixed rate; see the module docstring for the math.
 
     .. pydrake_system::
 
-        name: MomentumObserver
+        name: MomentumObserverSystem
         input_ports:
         - robot_terms
         - measured_torque

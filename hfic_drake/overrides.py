@@ -13,7 +13,9 @@ import dataclasses as dc
 import re
 import typing
 
-from .scenario import Scenario, ScenarioError, validate_scenario
+from .scenario import Scenario, ScenarioError
+
+from .scenario_loader import validate_scenario
 
 _SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 

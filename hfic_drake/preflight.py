@@ -10,26 +10,30 @@ ScenarioError naming the source, the field and what is allowed.
 The parsed models are cached per URL: a compare or a fuzz test checks many variants.
 """
 
-import copy
 import functools
 import math
+import typing
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder as CylinderShape, HalfSpace, Role, SceneGraph
+import pydrake.geometry as drake_geometry
+from pydrake.geometry import Box, HalfSpace, Role, SceneGraph
 from pydrake.multibody.parsing import PackageMap
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from . import scenario as sc
 from .arm import ArmDynamics, joint_limits, make_arm_model
+from .builder import _add_surface, drake_plant_config  # (as the builder reads them)
 from .resources import register_package
 from .surfaces import surface_from_shape
 from .task_space import compute_task_space
 from .trajectories import make_path
 
-# The geometry each surface tag describes (builder.SURFACE_GEOMETRY of the model file).
-_SHAPES = {sc.Plane: (Box, HalfSpace), sc.Cylinder: CylinderShape}
+# The Drake shapes each surface tag's geometry (builder.SURFACE_GEOMETRY of the model file)
+# may have, as the schema names them.
+_SHAPES = {kind: tuple(getattr(drake_geometry, name) for name in kind.SHAPES)
+           for kind in typing.get_args(sc.Surface)}
 _PATH_SAMPLES = 2000  # points of the path checked against the surface's extent
 
 
@@ -56,8 +60,6 @@ def _surface_geometry(model: str):
     """(shape, X_BG, top) of the model's `surface` collision geometry in its body frame;
     `top` is the (width, depth) of a plane's extent: its box, or for a half-space the box
     of the body's visual (a half-space has none of its own; None if there is no one box)."""
-    from .builder import _add_surface  # (the builder's own reading of a surface model)
-
     plant, scene_graph = MultibodyPlant(0.0), SceneGraph()
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     instance, geometry = _add_surface(plant, scene_graph, sc.Plane(model=model))
@@ -93,10 +95,8 @@ def _models(s: sc.Scenario, source: str):
 
 
 def _check_plant_config(s: sc.Scenario, source: str) -> None:
-    config = copy.copy(s.plant_config)
-    config.time_step = 1.0 / s.torque_loop_rate  # (as the builder sets it)
     try:
-        AddMultibodyPlant(config, DiagramBuilder())
+        AddMultibodyPlant(drake_plant_config(s), DiagramBuilder())
     except RuntimeError as e:
         raise sc.ScenarioError(f"{source}: 'plant_config': {e}") from None
 

@@ -24,12 +24,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .cli import format_comparison
+from .report import format_comparison
 from .compare import compare, speed_curves, variant_scenario
 from .executor import dask_client
 from .figures import scenario_figure, speed_curves_figure
 from .resources import diagrams_dir
-from .scenario import load_scenario
+from .scenario_loader import load_scenario
 from .speed_study import SpeedCurve, curves_as_dict, format_speed_curves
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -28,7 +28,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from .arm import NUM_JOINTS, ArmDynamics, RobotTerms
-from .surfaces import Surface
+from .surfaces import SurfaceGeometry
 from .task_space import TaskSpace, compute_task_space
 
 
@@ -52,7 +52,7 @@ class _Scratch:
 class RobotModel(LeafSystem):
     """See the module docstring for the ports."""
 
-    def __init__(self, dynamics: ArmDynamics, surface: Surface, nullspace_joint: int,
+    def __init__(self, dynamics: ArmDynamics, surface: SurfaceGeometry, nullspace_joint: int,
                  max_condition: float = 1e4, stop_on_singularity: bool = False):
         """`nullspace_joint`: 0-based index of the joint q_v of the null-space velocity;
         `max_condition`: cond(J_bar) above which J_bar^-1 is damped, or, with

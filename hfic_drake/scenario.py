@@ -1,35 +1,75 @@
-"""Scenarios: one typed description of a whole diagram, read from YAML.
+"""The scenario schema: one typed description of a whole diagram.
 
 A scenario names the robot and tool models, the surface (a tagged union: `!Plane` or
 `!Cylinder`), the controller (a tagged union: `!HybridForceImpedance`, `!Conventional`,
-`!CartesianImpedance`, `!GravityCompensation`), the desired motion (an optional approach, then a path on the surface), the
-desired force, the rates and the plant/contact settings (Drake's own `MultibodyPlantConfig`).
+`!CartesianImpedance`, `!GravityCompensation`), the desired motion (an optional approach, then
+a path on the surface), the desired force, the rates and the plant/contact settings.
 
-Files are read with `pydrake.common.yaml.yaml_load_typed`; before that, `load_scenario` walks
-the YAML against the dataclasses so that an unknown key, a wrong type or a missing file is
-reported with the file name and the full key path. `validate_scenario` then checks ranges, so
-every user error stops before a simulation starts.
+Naming rule: a schema type is named as its YAML tag (the file format's vocabulary); what is
+built from it is named for its role (`surfaces.PlaneGeometry`, `observer.MomentumObserverSystem`,
+`force_pi.ForcePIController`, `control_laws.force_pi`).
+
+This module is data only: it imports no Drake systems and no runtime module, so a tool can
+read, write and check scenarios without building anything. Each dataclass checks its own
+ranges in `validate(source, where)` (raising ScenarioError that names the field and the
+allowed range); `scenario_loader.validate_scenario` walks the tree and calls them, and
+`Scenario.validate` adds the checks that span several fields.
 """
 
-
-import copy
 import dataclasses as dc
 import math
-import re
-import types
-import typing
-from pathlib import Path
 
-import yaml
+import numpy as np
 from pydrake.common.schema import Transform
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
-from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.common.yaml import yaml_load_typed
 
-from .torque_loop import FlexibleJointParameters
+NUM_JOINTS = 7  # the LWR IV+
 
 
 class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names the file, the field and what is allowed."""
+
+
+# The simulated time of one run, for the scenario's `duration` and the --duration flag.
+DURATION_RANGE = (0.0, 600.0)  # [s], open at 0
+SPEED_SCALE_RANGE = (0.0, 20.0)  # open at 0; also hfic speed-limit's --scales
+
+
+def range_error(field: str, value, low: float, high: float, low_open: bool = False) -> str | None:
+    """Why `value` is not a finite number in [low, high] (or (low, high]); None if it is."""
+    try:
+        ok = (low < value if low_open else low <= value) and value <= high and \
+            math.isfinite(value)
+    except TypeError:
+        ok = False
+    if ok:
+        return None
+    bracket = "(" if low_open else "["
+    return f"'{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}]"
+
+
+def _require(source: str, field: str, value: float, low: float, high: float,
+             low_open: bool = False) -> None:
+    error = range_error(field, value, low, high, low_open)
+    if error:
+        raise ScenarioError(f"{source}: {error}")
+
+
+def _require_choice(source: str, field: str, value: str, choices) -> None:
+    if value not in choices:
+        raise ScenarioError(f"{source}: '{field}' = {value!r}; allowed: "
+                            + ", ".join(repr(c) for c in choices))
+
+
+def _require_finite(source: str, field: str, values) -> None:
+    for i, value in enumerate(values):
+        if not math.isfinite(value):
+            raise ScenarioError(f"{source}: '{field}[{i}]' must be finite")
+
+
+def _require_length(source: str, field: str, values, n: int, what: str = "values") -> None:
+    if len(values) != n:
+        raise ScenarioError(f"{source}: '{field}' needs {n} {what}")
 
 
 def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
@@ -37,6 +77,23 @@ def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
         schema=Transform,
         data=f"translation: {list(xyz)}\nrotation: !Rpy {{deg: {list(rpy_deg)}}}",
     )
+
+
+def _validate_pose(source: str, field: str, X: Transform) -> None:
+    """A deterministic pose with finite values (programmatic scenarios skip the YAML walk)."""
+    if X.base_frame not in (None, "world"):
+        raise ScenarioError(f"{source}: '{field}.base_frame' = {X.base_frame!r}: poses are in "
+                            "the world frame")
+    if not X.IsDeterministic():  # (GetDeterministicValue would abort the process)
+        raise ScenarioError(f"{source}: '{field}' is random; give a fixed pose")
+    rotation = X.rotation.value
+    values = list(X.translation) + list(getattr(rotation, "deg", [])) + \
+        [getattr(rotation, "angle_deg", 0.0)] + list(getattr(rotation, "axis", []))
+    if not all(math.isfinite(v) for v in values):
+        raise ScenarioError(f"{source}: '{field}' has a value that is not finite: "
+                            f"translation {list(X.translation)}, rotation {rotation}")
+    if hasattr(rotation, "axis") and not any(rotation.axis):
+        raise ScenarioError(f"{source}: '{field}.rotation.axis' must not be zero")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -60,6 +117,19 @@ class Robot:
     pad_hydroelastic_modulus: float | None = None  # [Pa]
     pad_dissipation: float | None = None  # [s/m] Hunt-Crossley dissipation
 
+    def validate(self, source: str, where: str) -> None:
+        if len(self.q0_deg) != NUM_JOINTS:
+            raise ScenarioError(f"{source}: '{where}.q0_deg' needs {NUM_JOINTS} joint angles, "
+                                f"got {len(self.q0_deg)}")
+        for i, q in enumerate(self.q0_deg):
+            _require(source, f"{where}.q0_deg[{i}]", q, -180.0, 180.0)
+        _require(source, f"{where}.motor_inertia_scale", self.motor_inertia_scale, 0.0, 1.0)
+        if self.pad_hydroelastic_modulus is not None:
+            _require(source, f"{where}.pad_hydroelastic_modulus",
+                     self.pad_hydroelastic_modulus, 1e5, 1e9)
+        if self.pad_dissipation is not None:
+            _require(source, f"{where}.pad_dissipation", self.pad_dissipation, 0.0, 1e3)
+
 
 @dc.dataclass
 class ControllerModel:
@@ -67,6 +137,9 @@ class ControllerModel:
     studies); the defaults make it exact."""
 
     tool_mass_scale: float = 1.0  # the model's tool mass (and inertia) / the true one
+
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.tool_mass_scale", self.tool_mass_scale, 0.0, 10.0, True)
 
 
 @dc.dataclass
@@ -77,6 +150,11 @@ class Plane:
     # Pose of the model frame (on the top face, z = outward normal) in the world.
     X_WS: Transform = dc.field(default_factory=lambda: _transform([0.55, 0.0, 0.25]))
 
+    SHAPES = ("Box", "HalfSpace")  # the Drake shapes its `surface` geometry may have
+
+    def validate(self, source: str, where: str) -> None:
+        _validate_pose(source, f"{where}.X_WS", self.X_WS)
+
 
 @dc.dataclass
 class Cylinder:
@@ -85,6 +163,11 @@ class Cylinder:
     model: str = "package://hfic_drake/cylinder.sdf"
     # Pose of the model frame (on the axis at mid-length) in the world.
     X_WS: Transform = dc.field(default_factory=lambda: _transform([0.55, 0.0, 0.15]))
+
+    SHAPES = ("Cylinder",)
+
+    def validate(self, source: str, where: str) -> None:
+        _validate_pose(source, f"{where}.X_WS", self.X_WS)
 
 
 Surface = Plane | Cylinder
@@ -107,6 +190,16 @@ class ImpedanceGains:
     nullspace_stiffness: float = 20.0  # [Nm/rad]
     nullspace_damping: float = 5.0  # [Nm s/rad]
 
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.translational_stiffness", self.translational_stiffness,
+                 0.0, 1e5, True)
+        _require(source, f"{where}.rotational_stiffness", self.rotational_stiffness, 0.0, 1e4,
+                 True)
+        _require(source, f"{where}.damping_ratio", self.damping_ratio, 0.0, 2.0, True)
+        _require(source, f"{where}.nullspace_joint", self.nullspace_joint, 1, NUM_JOINTS)
+        _require(source, f"{where}.nullspace_stiffness", self.nullspace_stiffness, 0.0, 1e4)
+        _require(source, f"{where}.nullspace_damping", self.nullspace_damping, 0.0, 1e3)
+
 
 @dc.dataclass
 class CartesianImpedance:
@@ -115,6 +208,15 @@ class CartesianImpedance:
     Closes contact by a set-point below the surface (the approach's `depth`)."""
 
     normal_stiffness: float = 1500.0  # [N/m] along the surface normal
+
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.normal_stiffness", self.normal_stiffness, 0.0, 1e5, True)
+
+
+def _validate_force_loop(source: str, where: str, integral_limit: float,
+                         contact_threshold: float) -> None:
+    _require(source, f"{where}.integral_limit", integral_limit, 0.0, 1000.0)
+    _require(source, f"{where}.contact_threshold", contact_threshold, 0.0, 100.0)
 
 
 @dc.dataclass
@@ -125,11 +227,11 @@ class ForcePI:
     ki: float = 0.0  # [1/s]
     integral_limit: float = 20.0  # [N] anti-windup clamp of ki * integral
     contact_threshold: float = 1.0  # [N] below this measured force the integrator resets
-    # The stiffness used only to design the damping along the normal, which has no spring:
-    # 0 is the double diagonalization of eq. (4) with the zero normal stiffness (the normal
-    # mode is left undamped, the seed's "zero stiffness and superposition"); e.g. 1500 damps
-    # it like a translational direction.
-    normal_damping_stiffness: float = 0.0  # [N/m]
+
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.kp", self.kp, 0.0, 10.0)
+        _require(source, f"{where}.ki", self.ki, 0.0, 1000.0)
+        _validate_force_loop(source, where, self.integral_limit, self.contact_threshold)
 
 
 @dc.dataclass
@@ -160,6 +262,14 @@ class Conventional:
     # it like a translational direction.
     normal_damping_stiffness: float = 0.0  # [N/m]
 
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.kp", self.kp, 0.0, 10.0)
+        _require(source, f"{where}.ki", self.ki, 0.0, 1000.0)
+        _require(source, f"{where}.kd", self.kd, 0.0, 1.0)
+        _validate_force_loop(source, where, self.integral_limit, self.contact_threshold)
+        _require(source, f"{where}.normal_damping_stiffness", self.normal_damping_stiffness,
+                 0.0, 1e5)
+
 
 @dc.dataclass
 class GravityCompensation:
@@ -167,6 +277,9 @@ class GravityCompensation:
 
 
 Controller = HybridForceImpedance | Conventional | CartesianImpedance | GravityCompensation
+# The controllers that regulate the contact force (they take the force loop's activation and
+# hand over from an approach's impedance controller).
+FORCE_CONTROLLERS = (HybridForceImpedance, Conventional)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -183,6 +296,13 @@ class Activation:
     loss_threshold: float = 0.5  # [N] contact is lost below this force...
     loss_timeout: float = 0.1  # [s] ...for this long (then the activation returns to 0)
 
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.threshold", self.threshold, 0.0, 100.0, True)
+        _require(source, f"{where}.dwell", self.dwell, 0.0, 10.0)
+        _require(source, f"{where}.blend_time", self.blend_time, 0.001, 10.0)
+        _require(source, f"{where}.loss_threshold", self.loss_threshold, 0.0, self.threshold)
+        _require(source, f"{where}.loss_timeout", self.loss_timeout, 0.0, 10.0)
+
 
 @dc.dataclass
 class Approach:
@@ -197,12 +317,43 @@ class Approach:
     controller: CartesianImpedance = dc.field(default_factory=CartesianImpedance)
     activation: Activation = dc.field(default_factory=Activation)
 
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.duration", self.duration, 0.05, 60.0)
+        _require(source, f"{where}.depth", self.depth, 0.0, 0.05)
+        _require(source, f"{where}.hold", self.hold, 0.0, 60.0)
+
+    def validate_hand_over(self, source: str, where: str) -> None:
+        """With a force controller: the approach must make contact, and hand over before the
+        path starts."""
+        a, b = self, self.activation
+        if a.controller.normal_stiffness * a.depth <= b.threshold:
+            raise ScenarioError(
+                f"{source}: '{where}.depth' ({a.depth} m) times "
+                f"'{where}.controller.normal_stiffness' ({a.controller.normal_stiffness} "
+                f"N/m) must exceed '{where}.activation.threshold' ({b.threshold} N), or "
+                "the force controller never takes over")
+        if a.hold < b.dwell + b.blend_time:
+            raise ScenarioError(
+                f"{source}: '{where}.hold' ({a.hold} s) must be at least "
+                f"'{where}.activation.dwell' + 'blend_time' ({b.dwell + b.blend_time} s), "
+                "so that the path starts under force control")
+
+
+def _validate_path_timing(source: str, where: str, path) -> None:
+    _require(source, f"{where}.peak_speed", path.peak_speed, 0.0, 5.0, True)
+    _require(source, f"{where}.revolutions", path.revolutions, 0.0, 1000.0, True)
+    _require(source, f"{where}.ramp_time", path.ramp_time, 0.01, 60.0)
+
 
 @dc.dataclass
 class Hold:
     """Stay at a point of the surface."""
 
     uv: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])  # surface coordinates
+
+    def validate(self, source: str, where: str) -> None:
+        _require_finite(source, f"{where}.uv", self.uv)
+        _require_length(source, f"{where}.uv", self.uv, 2, "surface coordinates")
 
 
 @dc.dataclass
@@ -215,6 +366,12 @@ class Circle:
     peak_speed: float = 0.5  # [m/s] TCP speed at cruise (times the scenario's speed_scale)
     revolutions: float = 3.0
     ramp_time: float = 0.5  # [s] smooth speed-up and slow-down
+
+    def validate(self, source: str, where: str) -> None:
+        _require_finite(source, f"{where}.center_uv", self.center_uv)
+        _require_length(source, f"{where}.center_uv", self.center_uv, 2)
+        _require(source, f"{where}.radius", self.radius, 0.0, 0.5, True)
+        _validate_path_timing(source, where, self)
 
 
 @dc.dataclass
@@ -230,6 +387,19 @@ class Lissajous:
     revolutions: float = 3.0  # periods of th
     ramp_time: float = 0.5  # [s]
 
+    def validate(self, source: str, where: str) -> None:
+        for name in ("center_uv", "amplitude_uv", "frequency_ratio"):
+            _require_finite(source, f"{where}.{name}", getattr(self, name))
+        for name in ("center_uv", "amplitude_uv", "frequency_ratio"):
+            _require_length(source, f"{where}.{name}", getattr(self, name), 2)
+        if not any(self.amplitude_uv):
+            raise ScenarioError(f"{source}: '{where}.amplitude_uv' must not be all zero")
+        for i in range(2):
+            _require(source, f"{where}.amplitude_uv[{i}]", self.amplitude_uv[i], 0.0, 2.0)
+            _require(source, f"{where}.frequency_ratio[{i}]", self.frequency_ratio[i], 0.0,
+                     10.0, True)
+        _validate_path_timing(source, where, self)
+
 
 @dc.dataclass
 class Arc:
@@ -244,6 +414,14 @@ class Arc:
     revolutions: float = 2.0  # back-and-forth sweeps
     ramp_time: float = 0.5  # [s]
 
+    def validate(self, source: str, where: str) -> None:
+        _require_finite(source, f"{where}.center_uv", self.center_uv)
+        _require_length(source, f"{where}.center_uv", self.center_uv, 2)
+        _require(source, f"{where}.radius", self.radius, 0.0, 0.5, True)
+        _require(source, f"{where}.half_angle_deg", self.half_angle_deg, 0.0, 180.0, True)
+        _require(source, f"{where}.center_angle_deg", self.center_angle_deg, -360.0, 360.0)
+        _validate_path_timing(source, where, self)
+
 
 SurfacePath = Hold | Circle | Lissajous | Arc
 
@@ -255,6 +433,13 @@ class ConstantForce:
     value: float = 10.0  # [N] pushed into the surface
     ramp_time: float = 0.2  # [s]
 
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.ramp_time", self.ramp_time, 0.0, 60.0)
+        _require(source, f"{where}.value", self.value, 0.0, 200.0)
+
+    def highest(self) -> float:
+        return self.value
+
 
 @dc.dataclass
 class ForceSteps:
@@ -265,6 +450,21 @@ class ForceSteps:
     values: list[float] = dc.field(default_factory=lambda: [10.0, 5.0])  # [N]
     times: list[float] = dc.field(default_factory=lambda: [1.0])  # [s] after the path start
     ramp_time: float = 0.2  # [s]
+
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.ramp_time", self.ramp_time, 0.0, 60.0)
+        if len(self.values) != len(self.times) + 1:
+            raise ScenarioError(f"{source}: '{where}' needs one more value than times, got "
+                                f"{len(self.values)} values and {len(self.times)} times")
+        for i, value in enumerate(self.values):
+            _require(source, f"{where}.values[{i}]", value, 0.0, 200.0)
+        if any(b - a < self.ramp_time for a, b in zip(self.times, self.times[1:])) or \
+                any(t < 0.0 for t in self.times):
+            raise ScenarioError(f"{source}: '{where}.times' must be >= 0 and at least "
+                                f"ramp_time ({self.ramp_time} s) apart, got {self.times}")
+
+    def highest(self) -> float:
+        return max(self.values, default=0.0)
 
 
 DesiredForce = ConstantForce | ForceSteps
@@ -287,6 +487,9 @@ class MomentumObserver:
     gain: float = 100.0  # [1/s] K_O, the estimate is tau_ext low-passed at K_O
     include_coriolis: bool = True  # ablation: False drops the C^T qdot term
 
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.gain", self.gain, 0.0, 1e5, True)
+
 
 @dc.dataclass
 class WristFTSensor:
@@ -295,6 +498,10 @@ class WristFTSensor:
     force_noise_std: float = 0.0  # [N]
     torque_noise_std: float = 0.0  # [Nm]
     cutoff_hz: float = 0.0  # first-order low-pass; 0: none
+
+    def validate(self, source: str, where: str) -> None:
+        _require(source, f"{where}.force_noise_std", self.force_noise_std, 0.0, 100.0)
+        _require(source, f"{where}.torque_noise_std", self.torque_noise_std, 0.0, 10.0)
 
 
 ForceSource = MomentumObserver | WristFTSensor | GroundTruth
@@ -311,9 +518,76 @@ class Sensing:
     torque_noise_std: float = 0.0  # [Nm]
     seed: int = 0
 
+    def validate(self, source: str, where: str) -> None:
+        for name in ("position_noise_std", "velocity_noise_std", "torque_noise_std"):
+            _require(source, f"{where}.{name}", getattr(self, name), 0.0, 10.0)
+        _require(source, f"{where}.seed", self.seed, 0, 2 ** 31)
+        if (self.position_noise_std or self.velocity_noise_std or self.torque_noise_std) and \
+                not self.measurement_delay:
+            raise ScenarioError(f"{source}: sensing noise needs '{where}.measurement_delay: "
+                                "true' (the noise is added by the sampling sensors)")
+
 
 # ---------------------------------------------------------------------------------------------
 # The joint torque loop.
+
+
+@dc.dataclass
+class FlexibleJointParameters:
+    """The joint drives of the LWR IV+ and their torque controller, per joint A1 ... A7, in
+    link-side units (torque_loop.py documents every value and where it comes from; the shaped
+    motor inertia B_theta / B is `robot.motor_inertia_scale`, one value for both torque
+    loops)."""
+
+    gear_ratio: list[float] = dc.field(default_factory=lambda: [160.0] * NUM_JOINTS)
+    rotor_inertia: list[float] = dc.field(  # [kg m^2] J_m, motor side
+        default_factory=lambda: [1.7e-4, 1.7e-4, 1.2e-4, 1.2e-4, 1.2e-4, 7.2e-5, 7.2e-5])
+    stiffness: list[float] = dc.field(  # [Nm/rad] K
+        default_factory=lambda: [1.0e4, 1.0e4, 6.0e3, 6.0e3, 6.0e3, 2.0e3, 2.0e3])
+    damping: list[float] = dc.field(  # [Nm s/rad] D
+        default_factory=lambda: [10.0, 10.0, 5.0, 5.0, 1.0, 0.5, 0.1])
+    motor_friction: list[float] = dc.field(  # [Nm s/rad] F, viscous
+        default_factory=lambda: [0.5] * NUM_JOINTS)
+    friction_compensation: float = 0.0  # c in [0, 1]
+    torque_damping_ratio: float = 0.7  # of the torque loop against a blocked link
+    torque_limit: list[float] | None = dc.field(  # [Nm] on the command u; null: none
+        default_factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0])
+    motor_torque_limit: list[float] | None = dc.field(  # [Nm] on tau_m; null: none
+        default_factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0])
+
+    def __post_init__(self):
+        self.check()
+
+    def vector(self, name: str) -> np.ndarray:
+        """Field `name` as a 7-vector; ValueError naming the field if it is not one."""
+        v = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+        if v.shape != (NUM_JOINTS,):
+            raise ValueError(f"FlexibleJointParameters.{name}: expected {NUM_JOINTS} values, "
+                             f"got {v.size}")
+        return v
+
+    def check(self) -> None:
+        """Raises ValueError on a malformed field (also run by the torque loop's builder, since
+        yaml_load_typed sets fields after construction)."""
+        for name in ("gear_ratio", "rotor_inertia", "stiffness"):
+            if np.any(self.vector(name) <= 0.0):
+                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
+        for name in ("damping", "motor_friction"):
+            if np.any(self.vector(name) < 0.0):
+                raise ValueError(f"FlexibleJointParameters.{name} must be non-negative")
+        for name in ("torque_limit", "motor_torque_limit"):
+            if getattr(self, name) is not None and np.any(self.vector(name) <= 0.0):
+                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
+        if not 0.0 <= self.friction_compensation <= 1.0:
+            raise ValueError("FlexibleJointParameters.friction_compensation must be in [0, 1]")
+        if self.torque_damping_ratio < 0.0:
+            raise ValueError("FlexibleJointParameters.torque_damping_ratio must be >= 0")
+
+    def validate(self, source: str, where: str) -> None:
+        try:
+            self.check()
+        except ValueError as e:
+            raise ScenarioError(f"{source}: '{where}': {e}") from None
 
 
 @dc.dataclass
@@ -334,7 +608,38 @@ TorqueLoop = IdealTorque | FlexibleJoint
 
 
 # ---------------------------------------------------------------------------------------------
-# Safety reflexes at run time.
+# The plant, and safety reflexes at run time.
+
+
+@dc.dataclass
+class PlantConfig:
+    """Drake's `MultibodyPlantConfig` fields that a scenario may set (the builder converts;
+    the time step is always 1 / torque_loop_rate). The defaults are Drake's, except the
+    contact model and approximation."""
+
+    penetration_allowance: float = 0.001  # [m]
+    stiction_tolerance: float = 0.0001  # [m/s]
+    contact_model: str = "hydroelastic_with_fallback"
+    discrete_contact_approximation: str = "lagged"
+    sap_near_rigid_threshold: float = 1.0
+    contact_surface_representation: str = "polygon"
+    adjacent_bodies_collision_filters: bool = True
+    use_sampled_output_ports: bool = True
+
+    CHOICES = {
+        "contact_model": ("point", "hydroelastic", "hydroelastic_with_fallback"),
+        "discrete_contact_approximation": ("", "tamsi", "sap", "similar", "lagged"),
+        "contact_surface_representation": ("triangle", "polygon"),
+    }
+    # (Drake aborts the process, uncatchable, on a stiction_tolerance <= 0.)
+    RANGES = {"penetration_allowance": (0.0, 1.0), "stiction_tolerance": (0.0, 1.0),
+              "sap_near_rigid_threshold": (0.0, 1e3)}
+
+    def validate(self, source: str, where: str) -> None:
+        for name, choices in self.CHOICES.items():
+            _require_choice(source, f"{where}.{name}", getattr(self, name), choices)
+        for name, (low, high) in self.RANGES.items():
+            _require(source, f"{where}.{name}", getattr(self, name), low, high, True)
 
 
 @dc.dataclass
@@ -346,8 +651,11 @@ class Safety:
     on_limit: str = "warn"  # warn: list every violation; stop: end the run at the first one
     max_contact_force: float = 100.0  # [N] bound on |f| of the tool's contact wrench
 
+    ON_LIMIT_CHOICES = ("warn", "stop")
 
-ON_LIMIT_CHOICES = ("warn", "stop")
+    def validate(self, source: str, where: str) -> None:
+        _require_choice(source, f"{where}.on_limit", self.on_limit, self.ON_LIMIT_CHOICES)
+        _require(source, f"{where}.max_contact_force", self.max_contact_force, 0.0, 1e4, True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -376,12 +684,7 @@ class Scenario:
     controller_rate: float = 1000.0  # [Hz] seed Sec. IV
     torque_loop_rate: float = 3000.0  # [Hz] seed Sec. IV; also the plant's step
     log_rate: float = 1000.0  # [Hz]
-    # Drake's plant settings; time_step is overwritten by 1 / torque_loop_rate.
-    plant_config: MultibodyPlantConfig = dc.field(
-        default_factory=lambda: MultibodyPlantConfig(
-            discrete_contact_approximation="lagged",
-            contact_model="hydroelastic_with_fallback",
-        ))
+    plant_config: PlantConfig = dc.field(default_factory=PlantConfig)
     # `hfic compare` runs each variant: a name and the YAML applied on top of this scenario.
     variants: dict[str, str] = dc.field(default_factory=lambda: {
         "hybrid": "controller: !HybridForceImpedance {}",
@@ -392,568 +695,40 @@ class Scenario:
     stop_on_singularity: bool = False
     safety: Safety = dc.field(default_factory=Safety)
 
-
-# ---------------------------------------------------------------------------------------------
-# Loading and checking.
-
-# Input size limits (README "Limits"): far above any real scenario (the shipped ones are
-# under 3 kB), low enough that a wrong file fails at once instead of after minutes.
-MAX_TEXT_BYTES = 64 * 1024  # a scenario file or --scenario-text
-MAX_ITEMS = 1000  # entries of one YAML list or mapping
-MAX_NODES = 20000  # YAML nodes in one text, aliases counted at every use
-# The simulated time of one run, for the scenario's `duration` and the --duration flag.
-DURATION_RANGE = (0.0, 600.0)  # [s], open at 0
-SPEED_SCALE_RANGE = (0.0, 20.0)  # open at 0; also hfic speed-limit's --low and --high
-
-_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-
-
-class _DuplicateKey(yaml.YAMLError):
-    pass
-
-
-class _TaggedLoader(yaml.SafeLoader):
-    """Reads `!Tag {...}` nodes as (tag, value) pairs so the schema walk can report them, and
-    rejects duplicate keys, which YAML would resolve silently (the last one winning)."""
-
-    def construct_mapping(self, node, deep=False):
-        seen = {}
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge" or \
-                    not isinstance(key_node, yaml.ScalarNode):
-                continue
-            if key_node.value in seen:
-                raise _DuplicateKey(f"duplicate key '{key_node.value}' at line "
-                                    f"{key_node.start_mark.line + 1} (first at line "
-                                    f"{seen[key_node.value]}); YAML would keep the last")
-            seen[key_node.value] = key_node.start_mark.line + 1
-        return super().construct_mapping(node, deep=deep)
-
-
-def _construct_tagged(loader, tag_suffix, node):
-    if isinstance(node, yaml.MappingNode):
-        value = loader.construct_mapping(node, deep=True)
-    elif isinstance(node, yaml.SequenceNode):
-        value = loader.construct_sequence(node, deep=True)
-    else:
-        value = loader.construct_scalar(node)
-    return _Tagged(tag_suffix, value)
-
-
-@dc.dataclass
-class _Tagged:
-    tag: str
-    value: object
-
-
-_TaggedLoader.add_multi_constructor("!", _construct_tagged)
-
-
-def _type_name(t) -> str:
-    return getattr(t, "__name__", str(t))
-
-
-def _is_number(node) -> bool:
-    return not isinstance(node, bool) and isinstance(node, (int, float))
-
-
-def _short(value, width: int = 80) -> str:
-    """repr of a (possibly huge) YAML value for a message."""
-    text = repr(value)
-    return text if len(text) <= width else text[:width - 5] + " ...]"
-
-
-def _check_numbers(node, where: str, source: str, length: int | None = None) -> None:
-    """`node` is a list of `length` finite numbers (a pose's vectors)."""
-    if not isinstance(node, list) or not all(_is_number(x) for x in node) or \
-            (length is not None and len(node) != length):
-        raise ScenarioError(f"{source}: '{where}' must be a list of {length} numbers, "
-                            f"got {_short(node)}")
-    for i, x in enumerate(node):
-        if not math.isfinite(x):
-            raise ScenarioError(f"{source}: '{where}[{i}]' = {x!r} must be finite")
-
-
-# The rotations of a pose: !Rpy {deg: [r, p, y]}, !AngleAxis {angle_deg, axis}, !Identity {}.
-_ROTATION_KEYS = {"Rpy": {"deg"}, "AngleAxis": {"angle_deg", "axis"}, "Identity": set()}
-
-
-def _check_transform(node, where: str, source: str) -> None:
-    """A deterministic pose in the world: `translation` (3 numbers) and a `rotation` tag."""
-    if not isinstance(node, dict):
-        raise ScenarioError(f"{source}: '{where}' must be a mapping with translation and "
-                            f"rotation, got {_short(node)}")
-    for key, value in node.items():
-        path = f"{where}.{key}"
-        if key == "base_frame":
-            if value not in (None, "world"):
-                raise ScenarioError(f"{source}: '{path}' = {_short(value)}: poses are in the "
-                                    "world frame; omit base_frame or write 'world'")
-        elif key == "translation":
-            if isinstance(value, _Tagged):
-                raise ScenarioError(f"{source}: '{path}' !{value.tag}: random poses are not "
-                                    "supported; write [x, y, z] in metres")
-            _check_numbers(value, path, source, 3)
-        elif key == "rotation":
-            if not isinstance(value, _Tagged) or value.tag not in _ROTATION_KEYS:
-                got = f"!{value.tag}" if isinstance(value, _Tagged) else repr(value)
-                raise ScenarioError(
-                    f"{source}: '{path}' must be !Rpy {{deg: [roll, pitch, yaw]}}, "
-                    f"!AngleAxis {{angle_deg: a, axis: [x, y, z]}} or !Identity {{}}, got {got}")
-            fields = value.value or {}
-            if not isinstance(fields, dict) or set(fields) != _ROTATION_KEYS[value.tag]:
-                raise ScenarioError(
-                    f"{source}: '{path}' !{value.tag} takes exactly: "
-                    + (", ".join(sorted(_ROTATION_KEYS[value.tag])) or "nothing")
-                    + f"; got {_short(fields)}")
-            if "deg" in fields:
-                _check_numbers(fields["deg"], f"{path}.deg", source, 3)
-            if "axis" in fields:
-                _check_numbers(fields["axis"], f"{path}.axis", source, 3)
-                if not any(fields["axis"]):
-                    raise ScenarioError(f"{source}: '{path}.axis' must not be zero")
-                _check_numbers([fields["angle_deg"]], f"{path}.angle_deg", source, 1)
-        else:
-            raise ScenarioError(f"{source}: unknown key '{path}'; a pose takes: base_frame, "
-                                "translation, rotation")
-
-
-def _check_node(node, schema, where: str, source: str) -> None:
-    """Raises ScenarioError when `node` (plain YAML data) does not fit `schema`."""
-    origin = typing.get_origin(schema)
-    args = typing.get_args(schema)
-    if origin in (typing.Union, types.UnionType):
-        options = [a for a in args if a is not type(None)]
-        if node is None and type(None) in args:
-            return
-        classes = [a for a in options if dc.is_dataclass(a)]
-        if classes:
-            if isinstance(node, _Tagged):
-                match = [c for c in classes if c.__name__ == node.tag]
-                if not match:
-                    raise ScenarioError(
-                        f"{source}: '{where}' has the unknown tag !{node.tag}; allowed: "
-                        + ", ".join(f"!{c.__name__}" for c in classes))
-                if not isinstance(node.value, dict):
-                    raise ScenarioError(
-                        f"{source}: '{where}' !{node.tag} needs a mapping of its fields, e.g. "
-                        f"!{node.tag} {{}}; got {_short(node.value)}")
-                _check_node(node.value, match[0], where, source)
-                return
-            if node is None:
-                raise ScenarioError(
-                    f"{source}: '{where}' must not be null; write one of "
-                    + ", ".join(f"!{c.__name__} {{...}}" for c in classes))
-            if len(classes) > 1 and node is not None:
-                raise ScenarioError(
-                    f"{source}: '{where}' needs a tag to choose its kind, one of "
-                    + ", ".join(f"!{c.__name__}" for c in classes))
-            _check_node(node, classes[0], where, source)
-            return
-        _check_node(node, options[0], where, source)
-        return
-    if schema is Transform:
-        _check_transform(node, where, source)
-        return
-    if isinstance(node, _Tagged):
-        raise ScenarioError(f"{source}: '{where}' does not take a tag (!{node.tag})")
-    if isinstance(node, (dict, list)) and len(node) > MAX_ITEMS:
-        raise ScenarioError(f"{source}: '{where}' has {len(node)} entries; at most {MAX_ITEMS} "
-                            "are allowed")
-    if dc.is_dataclass(schema) or hasattr(schema, "__fields__"):
-        # Ours, or Drake's own config types (e.g. MultibodyPlantConfig).
-        if not isinstance(node, dict):
+    def validate(self, source: str, where: str = "") -> None:
+        """The scenario's own numbers, and the checks that span several fields."""
+        _require(source, "duration", self.duration, *DURATION_RANGE, True)
+        _require(source, "controller_rate", self.controller_rate, 100.0, 10000.0)
+        _require(source, "torque_loop_rate", self.torque_loop_rate, 100.0, 20000.0)
+        ratio = self.torque_loop_rate / self.controller_rate
+        if abs(ratio - round(ratio)) > 1e-9:
             raise ScenarioError(
-                f"{source}: '{where}' must be a mapping of {schema.__name__} fields, "
-                f"got {_short(node)}")
-        if dc.is_dataclass(schema):
-            hints = typing.get_type_hints(schema)
-            fields = {f.name: hints[f.name] for f in dc.fields(schema)}
-        else:
-            fields = {f.name: f.type for f in schema.__fields__}
-        for key, value in node.items():
-            path = f"{where}.{key}" if where else str(key)
-            if key not in fields:
-                raise ScenarioError(
-                    f"{source}: unknown key '{path}'; {schema.__name__} takes: "
-                    + ", ".join(fields))
-            _check_node(value, fields[key], path, source)
-        return
-    if origin is dict:
-        if not isinstance(node, dict):
-            raise ScenarioError(f"{source}: '{where}' must be a mapping, got {_short(node)}")
-        for key, item in node.items():
-            _check_node(key, args[0], f"{where} key", source)
-            _check_node(item, args[1], f"{where}.{key}", source)
-        return
-    if origin is list:
-        if not isinstance(node, list):
-            raise ScenarioError(f"{source}: '{where}' must be a list, got {_short(node)}")
-        for i, item in enumerate(node):
-            _check_node(item, args[0], f"{where}[{i}]", source)
-        return
-    if schema is bool:
-        if not isinstance(node, bool):
-            raise ScenarioError(
-                f"{source}: '{where}' must be true or false, got {_short(node)}")
-        return
-    if schema is float:
-        # YAML 1.1 reads 1e5 (no dot) as a string; Drake's parser reads it as the number.
-        if not (_is_number(node) or (isinstance(node, str) and _NUMBER.fullmatch(node))):
-            raise ScenarioError(f"{source}: '{where}' must be a number, got {_short(node)} "
-                                "(write e.g. 1.5, 1.0e5 or 100000)")
-        return
-    if schema is int:
-        if isinstance(node, bool) or not isinstance(node, int):
-            raise ScenarioError(f"{source}: '{where}' must be an integer, got {_short(node)}")
-        return
-    if schema is str:
-        if not isinstance(node, str):
-            raise ScenarioError(f"{source}: '{where}' must be a string, got {_short(node)}")
-        return
-
-
-def _count_nodes(data, limit: int) -> int:
-    """The number of YAML nodes in `data` (a shared alias counted at each use), stopping at
-    `limit` + 1 so that an alias bomb costs nothing."""
-    count, stack = 0, [data]
-    while stack and count <= limit:
-        node = stack.pop()
-        count += 1
-        if isinstance(node, _Tagged):
-            stack.append(node.value)
-        elif isinstance(node, dict):
-            stack.extend(node.keys())
-            stack.extend(node.values())
-        elif isinstance(node, list):
-            stack.extend(node)
-    return count
-
-
-def _parse_text(text: str, source: str, defaults: Scenario, empty_ok: bool = True) -> Scenario:
-    size = len(text.encode("utf-8", "surrogatepass"))
-    if size > MAX_TEXT_BYTES:
-        raise ScenarioError(f"{source}: {size} bytes of YAML; at most {MAX_TEXT_BYTES} are "
-                            "allowed")
-    if "\x00" in text:
-        raise ScenarioError(f"{source}: contains NUL bytes; a scenario is YAML text")
-    try:
-        data = yaml.load(text, Loader=_TaggedLoader)
-    except _DuplicateKey as e:
-        raise ScenarioError(f"{source}: {e}") from None
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{source}: not valid YAML: {e}") from None
-    except RecursionError:
-        raise ScenarioError(f"{source}: the YAML is nested too deeply") from None
-    if data is None:
-        if not empty_ok:
-            raise ScenarioError(f"{source}: the file is empty (no scenario fields); write {{}} "
-                                "to run the defaults")
-        return defaults
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a scenario must be a mapping of Scenario fields, got "
-                            f"{type(data).__name__}")
-    if _count_nodes(data, MAX_NODES) > MAX_NODES:
-        raise ScenarioError(f"{source}: more than {MAX_NODES} YAML nodes (aliases counted at "
-                            "each use); that is not a scenario")
-    _check_node(data, Scenario, "", source)
-    try:
-        # A file's `variants` replace the defaults instead of adding to them.
-        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults,
-                               allow_schema_with_no_yaml=True, retain_map_defaults=False)
-    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as e:
-        raise ScenarioError(f"{source}: {e}") from None
-
-
-def apply_scenario_text(scenario: Scenario, text: str, source: str) -> Scenario:
-    """A copy of `scenario` with the YAML `text` applied on top, checked."""
-    result = _parse_text(text, source, copy.deepcopy(scenario))
-    validate_scenario(result, source)
-    return result
-
-
-def dump_scenario(s: Scenario) -> str:
-    """The YAML of `s` that `apply_scenario_text(Scenario(), text)` reads back into an equal
-    scenario (yaml_dump_typed leaves out a null field, which would then load as its
-    default)."""
-    text = yaml_dump_typed(s)
-    nulls = [f.name for f in dc.fields(s) if getattr(s, f.name) is None]
-    return text + "".join(f"{name}: null\n" for name in nulls)
-
-
-def read_scenario_file(path: Path) -> str:
-    """The text of a scenario file, or a ScenarioError saying why it is not one."""
-    if path.is_dir():
-        raise ScenarioError(f"{path}: is a folder, not a scenario file")
-    if not path.is_file():
-        raise ScenarioError(f"{path}: no such scenario file")
-    size = path.stat().st_size
-    if size > MAX_TEXT_BYTES:
-        raise ScenarioError(f"{path}: {size} bytes; a scenario file may have at most "
-                            f"{MAX_TEXT_BYTES}")
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ScenarioError(f"{path}: not a text file (not UTF-8 at byte {e.start})") from None
-    except OSError as e:
-        raise ScenarioError(f"{path}: cannot be read: {e.strerror}") from None
-    return text
-
-
-def load_scenario(path: str | Path | None = None, scenario_text: str = "") -> Scenario:
-    """Reads a scenario file (or the defaults when `path` is None), then applies
-    `scenario_text` (YAML) on top, and checks the result: ranges (`validate_scenario`), then
-    against the model files (`preflight.check_models`), for every variant too.
-
-    The file must be valid on its own, so that an error is blamed on where it is written:
-    the file, or --scenario-text."""
-    from .preflight import check_models  # (loads Drake's multibody only here)
-
-    scenario = Scenario()
-    source = "scenario"
-    if path is not None:
-        path = Path(path)
-        source = str(path)
-        scenario = _parse_text(read_scenario_file(path), source, scenario, empty_ok=False)
-        validate_scenario(scenario, source)
-    if scenario_text:
-        scenario = _parse_text(scenario_text, "--scenario-text", scenario)
-        source = "--scenario-text" if path is None else f"{path} with --scenario-text"
-        validate_scenario(scenario, "--scenario-text")
-    if path is None and not scenario_text:
-        validate_scenario(scenario, source)
-    check_models(scenario, source)
-    for name, text in scenario.variants.items():  # fail now, not after other variants ran
-        if not name.strip() or "," in name:
-            raise ScenarioError(f"{source}: variant name {name!r} must be non-empty and have "
-                                "no comma (--variants takes a comma-separated list)")
-        variant_source = f"{source}: variants.{name}"
-        check_models(apply_scenario_text(scenario, text, variant_source), variant_source)
-    return scenario
-
-
-def range_error(field: str, value, low: float, high: float, low_open: bool = False) -> str | None:
-    """Why `value` is not a finite number in [low, high] (or (low, high]); None if it is."""
-    try:
-        ok = (low < value if low_open else low <= value) and value <= high and \
-            math.isfinite(value)
-    except TypeError:
-        ok = False
-    if ok:
-        return None
-    bracket = "(" if low_open else "["
-    return f"'{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}]"
-
-
-def _require(source: str, field: str, value: float, low: float, high: float,
-             low_open: bool = False) -> None:
-    error = range_error(field, value, low, high, low_open)
-    if error:
-        raise ScenarioError(f"{source}: {error}")
-
-
-def _require_choice(source: str, field: str, value: str, choices) -> None:
-    if value not in choices:
-        raise ScenarioError(f"{source}: '{field}' = {value!r}; allowed: "
-                            + ", ".join(repr(c) for c in choices))
-
-
-def _validate_gains(source: str, where: str, g: ImpedanceGains) -> None:
-    _require(source, f"{where}.translational_stiffness", g.translational_stiffness, 0.0, 1e5, True)
-    _require(source, f"{where}.rotational_stiffness", g.rotational_stiffness, 0.0, 1e4, True)
-    _require(source, f"{where}.damping_ratio", g.damping_ratio, 0.0, 2.0, True)
-    _require(source, f"{where}.nullspace_joint", g.nullspace_joint, 1, 7)
-    _require(source, f"{where}.nullspace_stiffness", g.nullspace_stiffness, 0.0, 1e4)
-    _require(source, f"{where}.nullspace_damping", g.nullspace_damping, 0.0, 1e3)
-
-
-# Drake's MultibodyPlantConfig: the strings it knows, and ranges of its numbers (Drake
-# aborts the process, uncatchable, on a stiction_tolerance <= 0).
-_PLANT_CHOICES = {
-    "contact_model": ("point", "hydroelastic", "hydroelastic_with_fallback"),
-    "discrete_contact_approximation": ("", "tamsi", "sap", "similar", "lagged"),
-    "contact_surface_representation": ("triangle", "polygon"),
-}
-_PLANT_RANGES = {"penetration_allowance": (0.0, 1.0), "stiction_tolerance": (0.0, 1.0),
-                 "sap_near_rigid_threshold": (0.0, 1e3)}
-
-
-def _validate_pose(source: str, field: str, X: Transform) -> None:
-    """A deterministic pose with finite values (programmatic scenarios skip the YAML walk)."""
-    if X.base_frame not in (None, "world"):
-        raise ScenarioError(f"{source}: '{field}.base_frame' = {X.base_frame!r}: poses are in "
-                            "the world frame")
-    if not X.IsDeterministic():  # (GetDeterministicValue would abort the process)
-        raise ScenarioError(f"{source}: '{field}' is random; give a fixed pose")
-    rotation = X.rotation.value
-    values = list(X.translation) + list(getattr(rotation, "deg", [])) + \
-        [getattr(rotation, "angle_deg", 0.0)] + list(getattr(rotation, "axis", []))
-    if not all(math.isfinite(v) for v in values):
-        raise ScenarioError(f"{source}: '{field}' has a value that is not finite: "
-                            f"translation {list(X.translation)}, rotation {rotation}")
-    if hasattr(rotation, "axis") and not any(rotation.axis):
-        raise ScenarioError(f"{source}: '{field}.rotation.axis' must not be zero")
-
-
-def validate_scenario(s: Scenario, source: str = "scenario") -> None:
-    """Range checks of every number a user sets; raises ScenarioError naming the field."""
-    _validate_pose(source, "surface.X_WS", s.surface.X_WS)
-    for name, choices in _PLANT_CHOICES.items():
-        _require_choice(source, f"plant_config.{name}", getattr(s.plant_config, name), choices)
-    for name, (low, high) in _PLANT_RANGES.items():
-        _require(source, f"plant_config.{name}", getattr(s.plant_config, name), low, high,
-                 True)
-    _require_choice(source, "safety.on_limit", s.safety.on_limit, ON_LIMIT_CHOICES)
-    _require(source, "safety.max_contact_force", s.safety.max_contact_force, 0.0, 1e4, True)
-    if len(s.robot.q0_deg) != 7:
-        raise ScenarioError(f"{source}: 'robot.q0_deg' needs 7 joint angles, got "
-                            f"{len(s.robot.q0_deg)}")
-    for i, q in enumerate(s.robot.q0_deg):
-        _require(source, f"robot.q0_deg[{i}]", q, -180.0, 180.0)
-    for name in ("uv", "center_uv", "amplitude_uv", "frequency_ratio"):
-        for i, value in enumerate(getattr(s.path, name, [])):
-            if not math.isfinite(value):
-                raise ScenarioError(f"{source}: 'path.{name}[{i}]' must be finite")
-    _require(source, "robot.motor_inertia_scale", s.robot.motor_inertia_scale, 0.0, 1.0)
-    if s.robot.pad_hydroelastic_modulus is not None:
-        _require(source, "robot.pad_hydroelastic_modulus", s.robot.pad_hydroelastic_modulus,
-                 1e5, 1e9)
-    if s.robot.pad_dissipation is not None:
-        _require(source, "robot.pad_dissipation", s.robot.pad_dissipation, 0.0, 1e3)
-    _require(source, "duration", s.duration, *DURATION_RANGE, True)
-    _require(source, "controller_rate", s.controller_rate, 100.0, 10000.0)
-    _require(source, "torque_loop_rate", s.torque_loop_rate, 100.0, 20000.0)
-    ratio = s.torque_loop_rate / s.controller_rate
-    if abs(ratio - round(ratio)) > 1e-9:
-        raise ScenarioError(
-            f"{source}: 'torque_loop_rate' ({s.torque_loop_rate}) must be an integer multiple "
-            f"of 'controller_rate' ({s.controller_rate})")
-    _require(source, "log_rate", s.log_rate, 1.0, s.torque_loop_rate)
-    _require(source, "max_jbar_condition", s.max_jbar_condition, 10.0, 1e12)
-    _require(source, "controller_model.tool_mass_scale", s.controller_model.tool_mass_scale,
-             0.0, 10.0, True)
-    _validate_gains(source, "impedance", s.impedance)
-    c = s.controller
-    if isinstance(c, CartesianImpedance):
-        _require(source, "controller.normal_stiffness", c.normal_stiffness, 0.0, 1e5, True)
-    elif isinstance(c, HybridForceImpedance):
-        _require(source, "controller.force_pi.kp", c.force_pi.kp, 0.0, 10.0)
-        _require(source, "controller.force_pi.ki", c.force_pi.ki, 0.0, 1000.0)
-        _require(source, "controller.force_pi.integral_limit", c.force_pi.integral_limit,
-                 0.0, 1000.0)
-        _require(source, "controller.force_pi.contact_threshold",
-                 c.force_pi.contact_threshold, 0.0, 100.0)
-    elif isinstance(c, Conventional):
-        _require(source, "controller.kp", c.kp, 0.0, 10.0)
-        _require(source, "controller.ki", c.ki, 0.0, 1000.0)
-        _require(source, "controller.kd", c.kd, 0.0, 1.0)
-        _require(source, "controller.derivative_cutoff_hz", c.derivative_cutoff_hz,
-                 0.1, s.controller_rate / 2, True)
-        _require(source, "controller.integral_limit", c.integral_limit, 0.0, 1000.0)
-        _require(source, "controller.contact_threshold", c.contact_threshold, 0.0, 100.0)
-        _require(source, "controller.normal_damping_stiffness", c.normal_damping_stiffness,
-                 0.0, 1e5)
-    if s.approach is not None:
-        a = s.approach
-        _require(source, "approach.duration", a.duration, 0.05, 60.0)
-        _require(source, "approach.depth", a.depth, 0.0, 0.05)
-        _require(source, "approach.hold", a.hold, 0.0, 60.0)
-        _require(source, "approach.controller.normal_stiffness", a.controller.normal_stiffness,
-                 0.0, 1e5, True)
-        b = a.activation
-        _require(source, "approach.activation.threshold", b.threshold, 0.0, 100.0, True)
-        _require(source, "approach.activation.dwell", b.dwell, 0.0, 10.0)
-        _require(source, "approach.activation.blend_time", b.blend_time, 0.001, 10.0)
-        _require(source, "approach.activation.loss_threshold", b.loss_threshold, 0.0,
-                 b.threshold)
-        _require(source, "approach.activation.loss_timeout", b.loss_timeout, 0.0, 10.0)
-        if isinstance(s.controller, (HybridForceImpedance, Conventional)):
-            if a.controller.normal_stiffness * a.depth <= b.threshold:
-                raise ScenarioError(
-                    f"{source}: 'approach.depth' ({a.depth} m) times "
-                    f"'approach.controller.normal_stiffness' ({a.controller.normal_stiffness} "
-                    f"N/m) must exceed 'approach.activation.threshold' ({b.threshold} N), or "
-                    "the force controller never takes over")
-            if a.hold < b.dwell + b.blend_time:
-                raise ScenarioError(
-                    f"{source}: 'approach.hold' ({a.hold} s) must be at least "
-                    f"'approach.activation.dwell' + 'blend_time' ({b.dwell + b.blend_time} s), "
-                    "so that the path starts under force control")
-    p = s.path
-    if isinstance(p, Hold):
-        if len(p.uv) != 2:
-            raise ScenarioError(f"{source}: 'path.uv' needs 2 surface coordinates")
-    else:
-        for name in ("center_uv", "amplitude_uv", "frequency_ratio"):
-            if hasattr(p, name) and len(getattr(p, name)) != 2:
-                raise ScenarioError(f"{source}: 'path.{name}' needs 2 values")
-        for name, low, high in (("radius", 0.0, 0.5), ("half_angle_deg", 0.0, 180.0)):
-            if hasattr(p, name):
-                _require(source, f"path.{name}", getattr(p, name), low, high, True)
-        if isinstance(p, Arc):
-            _require(source, "path.center_angle_deg", p.center_angle_deg, -360.0, 360.0)
-        if isinstance(p, Lissajous):
-            if not any(p.amplitude_uv):
-                raise ScenarioError(f"{source}: 'path.amplitude_uv' must not be all zero")
-            for i in range(2):
-                _require(source, f"path.amplitude_uv[{i}]", p.amplitude_uv[i], 0.0, 2.0)
-                _require(source, f"path.frequency_ratio[{i}]", p.frequency_ratio[i], 0.0, 10.0,
-                         True)
-        _require(source, "path.peak_speed", p.peak_speed, 0.0, 5.0, True)
-        _require(source, "path.revolutions", p.revolutions, 0.0, 1000.0, True)
-        _require(source, "path.ramp_time", p.ramp_time, 0.01, 60.0)
-    _require(source, "speed_scale", s.speed_scale, *SPEED_SCALE_RANGE, True)
-    _require(source, "settle_time", s.settle_time, 0.0, 60.0)
-    z = s.sensing
-    for name in ("position_noise_std", "velocity_noise_std", "torque_noise_std"):
-        _require(source, f"sensing.{name}", getattr(z, name), 0.0, 10.0)
-    _require(source, "sensing.seed", z.seed, 0, 2 ** 31)
-    if (z.position_noise_std or z.velocity_noise_std or z.torque_noise_std) and \
-            not z.measurement_delay:
-        raise ScenarioError(f"{source}: sensing noise needs 'sensing.measurement_delay: "
-                            "true' (the noise is added by the sampling sensors)")
-    f = z.force_source
-    if isinstance(f, MomentumObserver):
-        _require(source, "sensing.force_source.gain", f.gain, 0.0, 1e5, True)
-    elif isinstance(f, WristFTSensor):
-        _require(source, "sensing.force_source.force_noise_std", f.force_noise_std, 0.0, 100.0)
-        _require(source, "sensing.force_source.torque_noise_std", f.torque_noise_std, 0.0,
-                 10.0)
-        _require(source, "sensing.force_source.cutoff_hz", f.cutoff_hz, 0.0,
-                 s.controller_rate / 2)
-    if isinstance(s.torque_loop, FlexibleJoint):
-        drive = s.torque_loop.drive
-        try:
-            drive.validate()
-        except ValueError as e:
-            raise ScenarioError(f"{source}: 'torque_loop.drive': {e}") from None
-        if drive.inertia_scale != s.robot.motor_inertia_scale:
-            raise ScenarioError(
-                f"{source}: 'torque_loop.drive.inertia_scale' ({drive.inertia_scale}) must "
-                f"equal 'robot.motor_inertia_scale' ({s.robot.motor_inertia_scale}): the "
-                "controllers' model carries the shaped motor inertia B_theta")
-    f = s.desired_force
-    _require(source, "desired_force.ramp_time", f.ramp_time, 0.0, 60.0)
-    if isinstance(f, ConstantForce):
-        _require(source, "desired_force.value", f.value, 0.0, 200.0)
-    else:
-        if len(f.values) != len(f.times) + 1:
-            raise ScenarioError(f"{source}: 'desired_force' needs one more value than times, "
-                                f"got {len(f.values)} values and {len(f.times)} times")
-        for i, value in enumerate(f.values):
-            _require(source, f"desired_force.values[{i}]", value, 0.0, 200.0)
-        if any(b - a < f.ramp_time for a, b in zip(f.times, f.times[1:])) or \
-                any(t < 0.0 for t in f.times):
-            raise ScenarioError(f"{source}: 'desired_force.times' must be >= 0 and at least "
-                                f"ramp_time ({f.ramp_time} s) apart, got {f.times}")
-    highest = f.value if isinstance(f, ConstantForce) else max(f.values, default=0.0)
-    if not highest < s.safety.max_contact_force:
-        raise ScenarioError(f"{source}: 'safety.max_contact_force' ({s.safety.max_contact_force}"
-                            f" N) must exceed the desired force ({highest} N)")
+                f"{source}: 'torque_loop_rate' ({self.torque_loop_rate}) must be an integer "
+                f"multiple of 'controller_rate' ({self.controller_rate})")
+        _require(source, "log_rate", self.log_rate, 1.0, self.torque_loop_rate)
+        _require(source, "max_jbar_condition", self.max_jbar_condition, 10.0, 1e12)
+        _require(source, "speed_scale", self.speed_scale, *SPEED_SCALE_RANGE, True)
+        _require(source, "settle_time", self.settle_time, 0.0, 60.0)
+        if isinstance(self.torque_loop, FlexibleJoint):  # (B_theta / B divides the law)
+            _require(source, "robot.motor_inertia_scale", self.robot.motor_inertia_scale, 0.0,
+                     1.0, True)
+        nyquist = self.controller_rate / 2  # (the filters run at the controller rate)
+        if isinstance(self.controller, Conventional):
+            _require(source, "controller.derivative_cutoff_hz",
+                     self.controller.derivative_cutoff_hz, 0.1, nyquist, True)
+        if isinstance(self.sensing.force_source, WristFTSensor):
+            _require(source, "sensing.force_source.cutoff_hz",
+                     self.sensing.force_source.cutoff_hz, 0.0, nyquist)
+        if self.approach is not None and isinstance(self.controller, FORCE_CONTROLLERS):
+            self.approach.validate_hand_over(source, "approach")
+        highest = self.desired_force.highest()
+        if not highest < self.safety.max_contact_force:
+            raise ScenarioError(f"{source}: 'safety.max_contact_force' "
+                                f"({self.safety.max_contact_force} N) must exceed the desired "
+                                f"force ({highest} N)")
 
 
 def path_start_time(s: Scenario) -> float:
     """When the path (the fast phase) begins [s]: after the approach and its hold, or after
     `settle_time` when the scenario has no approach."""
     return s.settle_time if s.approach is None else s.approach.duration + s.approach.hold
-

@@ -16,10 +16,11 @@ import numpy as np
 from pydrake.systems.analysis import Simulator, SimulatorStatus
 from tqdm import tqdm
 
-from . import interrupts
+from . import interrupts, visualization
 from .arm import NUM_JOINTS
 from .builder import Station, build_diagram
-from .scenario import Scenario, dump_scenario
+from .scenario import Scenario
+from .scenario_loader import dump_scenario
 
 _TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition  # a safety stop
 _CHUNK = 0.05  # [s] of simulated time between progress updates
@@ -151,10 +152,27 @@ def run_station(station: Station, duration: float, progress: bool = True,
 
 
 def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
-             progress: bool = True) -> SimulationResult:
-    """Builds and runs `scenario` (for `duration` s, default the scenario's)."""
+             progress: bool = True, *, html=None, live: bool = False,
+             on_built=None) -> SimulationResult:
+    """Builds, runs and records `scenario` (for `duration` s, default the scenario's).
+
+    With a `meshcat` the run is recorded there (`live`: the browser also follows the run,
+    which is slower); afterwards the recording is published for playback and, with `html`,
+    saved as a standalone page at that path. `on_built(station)` sees the built diagram
+    before the run (e.g. to write its Graphviz)."""
     station = build_diagram(scenario, meshcat=meshcat)
-    return run_station(station, scenario.duration if duration is None else duration, progress)
+    if on_built is not None:
+        on_built(station)
+    hook = None if meshcat is None else visualization.recording_hook(
+        meshcat, set_visualizations_while_recording=live)
+    result = run_station(station, scenario.duration if duration is None else duration,
+                         progress, before_run=hook)
+    if meshcat is not None:
+        if html is None:
+            visualization.publish_recording(meshcat)
+        else:
+            visualization.record_to_html(meshcat, html)
+    return result
 
 
 def _collect(station: Station, context, wall: float, duration: float,

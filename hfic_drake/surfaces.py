@@ -63,7 +63,7 @@ def _angle(y: float, x: float) -> float:
     return np.pi if angle <= -np.pi else angle
 
 
-class Surface(abc.ABC):
+class SurfaceGeometry(abc.ABC):
     """An implicit surface phi(p) = 0, phi the signed distance (m), positive outside."""
 
     #: A short label of the kind of surface ("plane", "cylinder", "sphere").
@@ -102,7 +102,7 @@ class Surface(abc.ABC):
         """(3,) the surface point with coordinates (u, v) (phi = 0); inverse of `coordinates`."""
 
 
-class Plane(Surface):
+class PlaneGeometry(SurfaceGeometry):
     """The plane through `origin_W` whose outward normal is the z column of `R_WP`.
 
     The frame is constant: R_WP itself, so t1, t2 are its x, y columns and the coordinates
@@ -148,7 +148,7 @@ class Plane(Surface):
         return self._origin + float(u) * self._R[:, 0] + float(v) * self._R[:, 1]
 
 
-class _RadialSurface(Surface):
+class _RadialGeometry(SurfaceGeometry):
     """A surface at constant distance `_radius` from a centre set (a line, a point):
     phi = rho - r, grad phi = n, Hess phi = (P - n n^T) / rho with P the projector onto the
     directions in which rho varies. Subclasses provide `_radial(p) -> (., n, rho)` and P."""
@@ -169,7 +169,7 @@ class _RadialSurface(Surface):
         return (self._tangent_projector - np.outer(n, n)) / rho
 
 
-class Cylinder(_RadialSurface):
+class CylinderGeometry(_RadialGeometry):
     """An infinite circular cylinder (the controller never reaches its ends).
 
     Coordinates (u, v, phi) = (x, beta, rho - radius): x = a.(p - c) the axial position (m),
@@ -235,7 +235,7 @@ class Cylinder(_RadialSurface):
                 + self._radius * (np.cos(beta) * self._e1 + np.sin(beta) * self._e2))
 
 
-class Sphere(_RadialSurface):
+class SphereGeometry(_RadialGeometry):
     """A sphere; phi = |p - c| - radius.
 
     Coordinates (u, v, phi) = (azimuth, elevation, phi) (rad, rad, m) of p - c in the world frame:
@@ -307,7 +307,8 @@ class Sphere(_RadialSurface):
         ])
 
 
-def surface_from_shape(shape, X_WG: RigidTransform, R_WB: np.ndarray | None = None) -> Surface:
+def surface_from_shape(shape, X_WG: RigidTransform,
+                       R_WB: np.ndarray | None = None) -> SurfaceGeometry:
     """The constraint surface of a Drake shape `shape` posed at X_WG in the world.
 
     - `HalfSpace`: the plane of its boundary through X_WG's origin, outward normal n the z
@@ -328,17 +329,17 @@ def surface_from_shape(shape, X_WG: RigidTransform, R_WB: np.ndarray | None = No
         if np.linalg.norm(t1) <= _PARALLEL_TOL:
             raise ValueError("surface_from_shape: the half-space normal is the body's x axis")
         t1 /= np.linalg.norm(t1)
-        return Plane(X_WG.translation(), np.column_stack([t1, cross(n, t1), n]))
+        return PlaneGeometry(X_WG.translation(), np.column_stack([t1, cross(n, t1), n]))
     if isinstance(shape, geometry.Box):
-        return Plane(X_WG.multiply(np.array([0.0, 0.0, shape.height() / 2.0])), R_WG)
+        return PlaneGeometry(X_WG.multiply(np.array([0.0, 0.0, shape.height() / 2.0])), R_WG)
     if isinstance(shape, geometry.Cylinder):
         axis = R_WG[:, 2]
         # The direction normal to the axis closest to world +z is z's projection onto that
-        # normal plane; the Cylinder constructor does the projection.
+        # normal plane; the CylinderGeometry constructor does the projection.
         vertical = np.linalg.norm(_WORLD_Z - axis[2] * axis) <= _PARALLEL_TOL
-        return Cylinder(X_WG.translation(), axis, shape.radius(),
+        return CylinderGeometry(X_WG.translation(), axis, shape.radius(),
                         _WORLD_X if vertical else _WORLD_Z)
     if isinstance(shape, geometry.Sphere):
-        return Sphere(X_WG.translation(), shape.radius())
+        return SphereGeometry(X_WG.translation(), shape.radius())
     raise TypeError(f"surface_from_shape: unsupported shape type {type(shape).__name__}; "
                     "supported are HalfSpace, Box, Cylinder and Sphere")

@@ -27,7 +27,8 @@ from pydrake.common.yaml import yaml_load_typed
 
 from .compare import variant_scenario
 from .executor import scenario_from_text
-from .scenario import ScenarioError, _check_node, dump_scenario, load_scenario
+from .scenario import ScenarioError
+from .scenario_loader import check_yaml_node, dump_scenario, load_scenario
 
 @dc.dataclass
 class Range:
@@ -111,7 +112,7 @@ def _read_spec(path: Path) -> SweepSpec:
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: a sweep file is a mapping of SweepSpec fields: "
                             + ", ".join(f.name for f in dc.fields(SweepSpec)))
-    _check_node(data, SweepSpec, "", source)
+    check_yaml_node(data, SweepSpec, "", source)
     return yaml_load_typed(schema=SweepSpec, data=text, allow_schema_with_no_yaml=True,
                            retain_map_defaults=False)
 

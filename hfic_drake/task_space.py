@@ -9,7 +9,7 @@ Coordinates, all rates in the surface frame S = [t1, t2, n] at the TCP:
   dynamically consistent null-space projector of the 6-D main task y = (Phi, x) and J_2 the
   row selecting one joint q_v.
 
-Everything here is plain numpy on `RobotTerms` (arm.py) and a `Surface` (surfaces.py).
+Everything here is plain numpy on `RobotTerms` (arm.py) and a `SurfaceGeometry` (surfaces.py).
 """
 
 import dataclasses as dc
@@ -17,7 +17,7 @@ import dataclasses as dc
 import numpy as np
 
 from .arm import RobotTerms
-from .surfaces import Surface
+from .surfaces import SurfaceGeometry
 
 NUM_TASK = 6  # m: the full Cartesian space
 I_PHI = 0  # row of the constraint coordinate in J_bar
@@ -124,7 +124,7 @@ def damped_spd_inverse(X: np.ndarray, max_condition: float) -> np.ndarray:
     return (V / np.maximum(w, floor)) @ V.T
 
 
-def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int,
+def compute_task_space(terms: RobotTerms, surface: SurfaceGeometry, nullspace_joint: int,
                        max_condition: float = 1e4) -> TaskSpace:
     """Builds J_bar (9), A (10) and the terms of (11), (14) at the state of `terms`.
 

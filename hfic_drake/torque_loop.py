@@ -102,36 +102,29 @@ from pydrake.systems.analysis import DiscreteTimeApproximation
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LinearSystem, MatrixGain, Multiplexer, Saturation
 
-from .arm import NUM_JOINTS
 from .resources import make_parser
+from .scenario import NUM_JOINTS, FlexibleJointParameters
 
 TORQUE_LOOP_RATE = 3000.0  # [Hz] the seed's torque loop (Sec. IV)
 DEFAULT_ARM_MODEL = "package://hfic_drake/kuka_lwr4plus.sdf"
 
 
-def _vector(values, name) -> np.ndarray:
-    v = np.asarray(values, dtype=float).reshape(-1)
-    if v.shape != (NUM_JOINTS,):
-        raise ValueError(f"FlexibleJointParameters.{name}: expected {NUM_JOINTS} values, "
-                         f"got {v.size}")
-    return v
-
-
-@dc.dataclass
-class FlexibleJointParameters:
-    """The joint drives of the LWR IV+ and their torque controller, per joint A1 ... A7.
+@dc.dataclass(frozen=True)
+class JointDrive:
+    """The joint drives of the LWR IV+ and their torque controller, per joint A1 ... A7: the
+    scenario's `FlexibleJointParameters` and the shaped motor inertia B_theta / B.
 
     Units are link-side throughout (motor angles and torques through the gear: theta =
     angle_motor / N, tau_m = N tau_motor), so every quantity compares directly with q, tau.
 
-    Drive, from the arm's model file (`from_model` reads it; the defaults are its values,
-    and a test keeps them equal): gear ratio N = 160, rotor inertia J_m (1.7e-4 ... 7.2e-5
-    kg m^2, MODEL_FACTS), reflected motor inertia B = N^2 J_m = (4.35, 4.35, 3.07, 3.07,
-    3.07, 1.84, 1.84) kg m^2.
+    Drive, from the arm's model file (`drive_parameters_from_model` reads it; the defaults
+    are its values, and a test keeps them equal): gear ratio N = 160, rotor inertia J_m
+    (1.7e-4 ... 7.2e-5 kg m^2, MODEL_FACTS), reflected motor inertia B = N^2 J_m = (4.35,
+    4.35, 3.07, 3.07, 3.07, 1.84, 1.84) kg m^2.
 
-    `inertia_scale` = B_theta / B = 0.25: the torque controller's shaped motor inertia,
-    B_theta = (1.09, 1.09, 0.77, 0.77, 0.77, 0.46, 0.46) kg m^2; the rigid-joint mode of the
-    project uses the same `motor_inertia_scale`, so the modes agree at low frequency.
+    `inertia_scale` = B_theta / B = 0.25 (`robot.motor_inertia_scale`, which the rigid-joint
+    mode uses too, so the modes agree at low frequency): the torque controller's shaped
+    motor inertia B_theta = (1.09, 1.09, 0.77, 0.77, 0.77, 0.46, 0.46) kg m^2.
 
     `stiffness` K [Nm/rad] = (1.0e4, 1.0e4, 6.0e3, 6.0e3, 6.0e3, 2.0e3, 2.0e3). No public
     LWR IV+ number exists. The choice: about 1 degree of deflection at the rated torque on
@@ -171,73 +164,20 @@ class FlexibleJointParameters:
     38), on the command u and on tau_m (module docstring: why both). None disables one.
     """
 
-    gear_ratio: list[float] = dc.field(default_factory=lambda: [160.0] * NUM_JOINTS)
-    rotor_inertia: list[float] = dc.field(
-        default_factory=lambda: [1.7e-4, 1.7e-4, 1.2e-4, 1.2e-4, 1.2e-4, 7.2e-5, 7.2e-5])
-    inertia_scale: float = 0.25
-    stiffness: list[float] = dc.field(
-        default_factory=lambda: [1.0e4, 1.0e4, 6.0e3, 6.0e3, 6.0e3, 2.0e3, 2.0e3])
-    damping: list[float] = dc.field(
-        default_factory=lambda: [10.0, 10.0, 5.0, 5.0, 1.0, 0.5, 0.1])
-    motor_friction: list[float] = dc.field(default_factory=lambda: [0.5] * NUM_JOINTS)
-    friction_compensation: float = 0.0
-    torque_damping_ratio: float = 0.7
-    torque_limit: list[float] | None = dc.field(
-        default_factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0])
-    motor_torque_limit: list[float] | None = dc.field(
-        default_factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0])
+    parameters: FlexibleJointParameters
+    inertia_scale: float  # B_theta / B
 
     def __post_init__(self):
-        self.validate()
-
-    def validate(self) -> None:
-        """Raises ValueError on a malformed field (also run by `make_torque_loop`, since
-        yaml_load_typed sets fields after construction)."""
-        for name in ("gear_ratio", "rotor_inertia", "stiffness"):
-            if np.any(_vector(getattr(self, name), name) <= 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
-        for name in ("damping", "motor_friction"):
-            if np.any(_vector(getattr(self, name), name) < 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be non-negative")
-        for name in ("torque_limit", "motor_torque_limit"):
-            if getattr(self, name) is not None and np.any(_vector(getattr(self, name),
-                                                                  name) <= 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
+        self.parameters.check()
         if not 0.0 < self.inertia_scale <= 1.0:
-            raise ValueError("FlexibleJointParameters.inertia_scale (B_theta / B) must be in "
-                             "(0, 1]")
-        if not 0.0 <= self.friction_compensation <= 1.0:
-            raise ValueError("FlexibleJointParameters.friction_compensation must be in [0, 1]")
-        if self.torque_damping_ratio < 0.0:
-            raise ValueError("FlexibleJointParameters.torque_damping_ratio must be >= 0")
-
-    @classmethod
-    def from_model(cls, arm_model: str = DEFAULT_ARM_MODEL, **overrides):
-        """Gear ratios, rotor inertias and effort limits read from the arm's model file (its
-        `drake:gear_ratio`, `drake:rotor_inertia`, `effort`); the rest from the defaults or
-        `overrides`."""
-        from pydrake.multibody.plant import MultibodyPlant
-
-        plant = MultibodyPlant(time_step=0.0)
-        (arm,) = make_parser(plant).AddModels(url=arm_model)
-        plant.Finalize()  # (per-instance actuator lists need it)
-        actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(arm)]
-        if len(actuators) != NUM_JOINTS:
-            raise ValueError(f"{arm_model}: expected {NUM_JOINTS} actuators, "
-                             f"got {len(actuators)}")
-        limits = [a.effort_limit() for a in actuators]
-        values = dict(gear_ratio=[a.default_gear_ratio() for a in actuators],
-                      rotor_inertia=[a.default_rotor_inertia() for a in actuators],
-                      torque_limit=limits, motor_torque_limit=list(limits))
-        values.update(overrides)
-        return cls(**values)
+            raise ValueError("JointDrive.inertia_scale (B_theta / B) must be in (0, 1]")
 
     # Per-joint vectors (link-side units).
     @property
     def B(self) -> np.ndarray:
         """Reflected motor inertia N^2 J_m [kg m^2]."""
-        return _vector(self.gear_ratio, "gear_ratio") ** 2 * _vector(self.rotor_inertia,
-                                                                       "rotor_inertia")
+        p = self.parameters
+        return p.vector("gear_ratio") ** 2 * p.vector("rotor_inertia")
 
     @property
     def B_theta(self) -> np.ndarray:
@@ -246,33 +186,58 @@ class FlexibleJointParameters:
 
     @property
     def K(self) -> np.ndarray:
-        return _vector(self.stiffness, "stiffness")
+        return self.parameters.vector("stiffness")
 
     @property
     def D(self) -> np.ndarray:
-        return _vector(self.damping, "damping")
+        return self.parameters.vector("damping")
 
     @property
     def F(self) -> np.ndarray:
-        return _vector(self.motor_friction, "motor_friction")
+        return self.parameters.vector("motor_friction")
+
+    @property
+    def friction_compensation(self) -> float:
+        return self.parameters.friction_compensation
 
     @property
     def D_s(self) -> np.ndarray:
         """Torque-derivative gain [Nm s/rad of deflection rate], from torque_damping_ratio."""
-        return np.maximum(0.0, 2.0 * self.torque_damping_ratio
+        return np.maximum(0.0, 2.0 * self.parameters.torque_damping_ratio
                           * np.sqrt(self.K * self.B_theta) - self.D)
+
+
+def drive_parameters_from_model(arm_model: str = DEFAULT_ARM_MODEL,
+                                **overrides) -> FlexibleJointParameters:
+    """Gear ratios, rotor inertias and effort limits read from the arm's model file (its
+    `drake:gear_ratio`, `drake:rotor_inertia`, `effort`); the rest from the defaults or
+    `overrides`."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(time_step=0.0)
+    (arm,) = make_parser(plant).AddModels(url=arm_model)
+    plant.Finalize()  # (per-instance actuator lists need it)
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(arm)]
+    if len(actuators) != NUM_JOINTS:
+        raise ValueError(f"{arm_model}: expected {NUM_JOINTS} actuators, got {len(actuators)}")
+    limits = [a.effort_limit() for a in actuators]
+    values = dict(gear_ratio=[a.default_gear_ratio() for a in actuators],
+                  rotor_inertia=[a.default_rotor_inertia() for a in actuators],
+                  torque_limit=limits, motor_torque_limit=list(limits))
+    values.update(overrides)
+    return FlexibleJointParameters(**values)
 
 
 # ---------------------------------------------------------------------------------------------
 # The law, on numpy arrays (link-side units; every argument a 7-vector).
 
 
-def link_torque_law(p: FlexibleJointParameters, theta, thetadot, q, qdot) -> np.ndarray:
+def link_torque_law(p: JointDrive, theta, thetadot, q, qdot) -> np.ndarray:
     """tau_J = K (theta - q) + D (thetad - qdot): the link's actuation and sensor reading."""
     return p.K * (np.asarray(theta) - q) + p.D * (np.asarray(thetadot) - qdot)
 
 
-def motor_torque_law(p: FlexibleJointParameters, u, theta, thetadot, q, qdot) -> np.ndarray:
+def motor_torque_law(p: JointDrive, u, theta, thetadot, q, qdot) -> np.ndarray:
     """The DLR torque controller (before saturation), from the sampled signals:
     tau_m = B B_theta^-1 (u - D_s (thetad - qdot)) + (1 - B B_theta^-1) tau_J + c F thetad."""
     ratio = p.B / p.B_theta
@@ -281,13 +246,13 @@ def motor_torque_law(p: FlexibleJointParameters, u, theta, thetadot, q, qdot) ->
             + (1.0 - ratio) * tau_J + p.friction_compensation * p.F * np.asarray(thetadot))
 
 
-def motor_acceleration(p: FlexibleJointParameters, tau_m, theta, thetadot, q, qdot):
+def motor_acceleration(p: JointDrive, tau_m, theta, thetadot, q, qdot):
     """The motor's ODE: thetadd = B^-1 (tau_m - tau_J - F thetad)."""
     return (np.asarray(tau_m) - link_torque_law(p, theta, thetadot, q, qdot)
             - p.F * np.asarray(thetadot)) / p.B
 
 
-def initial_motor_state(p: FlexibleJointParameters, q, qdot=None, link_torque=None):
+def initial_motor_state(p: JointDrive, q, qdot=None, link_torque=None):
     """[theta; thetad] at rest relative to the link (thetad = qdot) with the spring carrying
     `link_torque` (e.g. the gravity torque of the arm held still): theta = q + K^-1 tau_J."""
     q = np.asarray(q, dtype=float)
@@ -296,7 +261,7 @@ def initial_motor_state(p: FlexibleJointParameters, q, qdot=None, link_torque=No
     return np.concatenate([q + tau / p.K, qdot])
 
 
-def joint_mode_frequencies(p: FlexibleJointParameters, link_inertia) -> dict:
+def joint_mode_frequencies(p: JointDrive, link_inertia) -> dict:
     """Per-joint mode frequencies [rad/s] for diagonal link inertias `link_inertia` (M_ii):
     `blocked` sqrt(K / B_theta) (torque loop, link clamped), `open_loop` sqrt(K (1/B + 1/M))
     (the bare mechanics) and `shaped` sqrt(K (1/B_theta + 1/M)) (link free, torque loop on)."""
@@ -321,18 +286,18 @@ _N = NUM_JOINTS
 # Signal layouts: x = [theta; thetad] (motor state), s = [q; qdot] (link state).
 
 
-def torque_sensor_gain(p: FlexibleJointParameters) -> np.ndarray:
+def torque_sensor_gain(p: JointDrive) -> np.ndarray:
     """(7, 28): tau_J = G [x; s]."""
     return _linear_map(lambda th, thd, q, qd: link_torque_law(p, th, thd, q, qd), [_N] * 4)
 
 
-def torque_controller_gain(p: FlexibleJointParameters) -> np.ndarray:
+def torque_controller_gain(p: JointDrive) -> np.ndarray:
     """(7, 35): tau_m = G [u; x; s]."""
     return _linear_map(lambda u, th, thd, q, qd: motor_torque_law(p, u, th, thd, q, qd),
                        [_N] * 5)
 
 
-def motor_dynamics(p: FlexibleJointParameters) -> tuple[np.ndarray, np.ndarray]:
+def motor_dynamics(p: JointDrive) -> tuple[np.ndarray, np.ndarray]:
     """Continuous (A (14, 14), B (14, 21)) of xdot = A x + B [tau_m; q; qdot]."""
     thetadd = _linear_map(lambda th, thd, tm, q, qd: motor_acceleration(p, tm, th, thd, q, qd),
                           [_N] * 5)
@@ -344,7 +309,7 @@ def motor_dynamics(p: FlexibleJointParameters) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-def make_joint_drive(p: FlexibleJointParameters, time_step: float) -> LinearSystem:
+def make_joint_drive(p: JointDrive, time_step: float) -> LinearSystem:
     """The motors stepped exactly over `time_step` with [tau_m; q; qdot] held (zero-order
     hold): a discrete LinearSystem, input [tau_m; q; qdot] (21), state = output [theta;
     thetad] (14), no direct feedthrough."""
@@ -353,7 +318,7 @@ def make_joint_drive(p: FlexibleJointParameters, time_step: float) -> LinearSyst
     return DiscreteTimeApproximation(continuous, time_step)
 
 
-def coupled_step_matrix(p: FlexibleJointParameters, mass_matrix,
+def coupled_step_matrix(p: JointDrive, mass_matrix,
                         time_step: float = 1.0 / TORQUE_LOOP_RATE) -> np.ndarray:
     """The one-step map z+ = Phi z of the torque loop closed with a link of inertia
     `mass_matrix` (7, 7) stepped as Drake's discrete plant steps it without contact
@@ -382,7 +347,7 @@ def coupled_step_matrix(p: FlexibleJointParameters, mass_matrix,
 # The diagram.
 
 
-def make_torque_loop(p: FlexibleJointParameters, time_step: float = 1.0 / TORQUE_LOOP_RATE,
+def make_torque_loop(p: JointDrive, time_step: float = 1.0 / TORQUE_LOOP_RATE,
                      initial_positions=None, initial_link_torque=None) -> Diagram:
     """The torque loop (ports in the module docstring), discrete at `time_step` (the plant's
     step). Its default motor state is `initial_motor_state(p, initial_positions, 0,
@@ -390,7 +355,6 @@ def make_torque_loop(p: FlexibleJointParameters, time_step: float = 1.0 / TORQUE
     torque g(q0) so that a still arm starts in equilibrium (see also `set_motor_state`)."""
     if time_step <= 0.0:
         raise ValueError(f"make_torque_loop: time_step must be positive, got {time_step}")
-    p.validate()
     builder = DiagramBuilder()
     drive = builder.AddNamedSystem("joint_drive", make_joint_drive(p, time_step))
     q0 = np.zeros(_N) if initial_positions is None else initial_positions
@@ -404,8 +368,8 @@ def make_torque_loop(p: FlexibleJointParameters, time_step: float = 1.0 / TORQUE
                                         MatrixGain(torque_controller_gain(p)))
     drive_in = builder.AddNamedSystem("drive_inputs", Multiplexer([_N, 2 * _N]))
 
-    if p.torque_limit is not None:
-        limit = _vector(p.torque_limit, "torque_limit")
+    if p.parameters.torque_limit is not None:
+        limit = p.parameters.vector("torque_limit")
         command = builder.AddNamedSystem("command_limits", Saturation(-limit, limit))
         builder.ExportInput(command.get_input_port(), "commanded_torque")
         builder.Connect(command.get_output_port(), controller_in.get_input_port(0))
@@ -421,8 +385,8 @@ def make_torque_loop(p: FlexibleJointParameters, time_step: float = 1.0 / TORQUE
     builder.Connect(drive.get_output_port(), controller_in.get_input_port(1))
     builder.Connect(sensor_in.get_output_port(), sensor.get_input_port())
     builder.Connect(controller_in.get_output_port(), controller.get_input_port())
-    if p.motor_torque_limit is not None:
-        limit = _vector(p.motor_torque_limit, "motor_torque_limit")
+    if p.parameters.motor_torque_limit is not None:
+        limit = p.parameters.vector("motor_torque_limit")
         motor = builder.AddNamedSystem("motor_limits", Saturation(-limit, limit))
         builder.Connect(controller.get_output_port(), motor.get_input_port())
         motor_torque = motor.get_output_port()

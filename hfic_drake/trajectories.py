@@ -199,7 +199,16 @@ class ForceProfile:
 
 
 class DesiredMotionSource(LeafSystem):
-    """Outputs `desired_motion` (24): `DesiredMotion.to_vector()` of a DesiredTrajectory."""
+    """The desired TCP motion of a DesiredTrajectory at the current time.
+
+    .. pydrake_system::
+
+        name: DesiredMotionSource
+        output_ports:
+        - desired_motion
+
+    - `desired_motion` (24): `DesiredMotion.to_vector()` (pose, twist and acceleration).
+    """
 
     def __init__(self, trajectory: DesiredTrajectory):
         super().__init__()
@@ -212,7 +221,16 @@ class DesiredMotionSource(LeafSystem):
 
 
 class DesiredForceSource(LeafSystem):
-    """Outputs `desired_force` (1): F^des(t) [N] of a ForceProfile."""
+    """The desired contact force of a ForceProfile at the current time.
+
+    .. pydrake_system::
+
+        name: DesiredForceSource
+        output_ports:
+        - desired_force
+
+    - `desired_force` (1): F^des(t) [N].
+    """
 
     def __init__(self, profile: ForceProfile):
         super().__init__()

@@ -78,15 +78,17 @@ class DesiredForceArrow(LeafSystem):
     """Draws F^des as an arrow at the desired TCP, pointing along the tool axis (into the
     surface) with its tip at the TCP; the shaft is `scale` metres per newton long.
 
-    @system
-    name: DesiredForceArrow
-    input_ports:
-    - desired_motion
-    - desired_force
-    @endsystem
+    .. pydrake_system::
 
-    `desired_motion` (24) is `control_laws.DesiredMotion.to_vector()`, `desired_force` (1)
-    is F^des [N]. It publishes every `publish_period` s (and on forced publishes); each
+        name: DesiredForceArrow
+        input_ports:
+        - desired_motion
+        - desired_force
+
+    - `desired_motion` (24): `control_laws.DesiredMotion.to_vector()`.
+    - `desired_force` (1): F^des [N].
+
+    It publishes every `publish_period` s (and on forced publishes); each
     draw passes the time to Meshcat, so an active recording stores it.
     """
 

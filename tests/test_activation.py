@@ -19,7 +19,7 @@ from test_controllers import settings as controller_settings
 from test_task_space import NULLSPACE_JOINT, SURFACES
 from hfic_drake.metrics import force_errors
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import simulate
 
 SETTINGS = ActivationSettings(threshold=2.0, dwell=0.05, blend_time=0.2, loss_threshold=0.5,

@@ -1,11 +1,11 @@
 """Every bad input, from a file, --scenario-text or a flag, stops before any simulation with
-exit code 2, no traceback, and a message naming the key or the flag (issue 12)."""
+exit code 2, no traceback, and a message naming the key or the flag."""
 
 import pytest
 
 from hfic_drake.cli import main
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import MAX_TEXT_BYTES
+from hfic_drake.scenario_loader import MAX_TEXT_BYTES
 
 FLAT = str(diagrams_dir() / "approach_flat.yaml")
 CYLINDER = str(diagrams_dir() / "press_cylinder.yaml")

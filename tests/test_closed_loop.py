@@ -6,7 +6,7 @@ import pytest
 
 from hfic_drake.metrics import force_errors, phase_mask
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import simulate
 
 CIRCLE = diagrams_dir() / "circle_flat.yaml"

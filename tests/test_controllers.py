@@ -13,7 +13,7 @@ from hfic_drake.robot_model import RobotModel, SingularityError
 from hfic_drake.force_pi import ForcePIController
 from hfic_drake.metrics import force_errors, phase_mask
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import simulate
 from hfic_drake.task_space import compute_task_space, external_task_forces
 from test_task_space import NULLSPACE_JOINT, SURFACES

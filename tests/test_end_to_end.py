@@ -1,11 +1,11 @@
-"""Issue-4 closed loops: the hybrid controller through the flexible-joint torque loop."""
+"""Closed loops of the hybrid controller through the flexible-joint torque loop."""
 
 import numpy as np
 import pytest
 
 from hfic_drake.metrics import force_errors, phase_mask
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import simulate
 
 CIRCLE = diagrams_dir() / "circle_flat.yaml"

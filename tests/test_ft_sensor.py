@@ -31,11 +31,6 @@ PLANT_INPUTS = {
 }
 
 
-def connect_sensor(builder, plant, sensor):
-    for name, port in PLANT_INPUTS.items():
-        builder.Connect(port(plant), sensor.GetInputPort(name))
-
-
 def tool_inertial_load(plant, context) -> float:
     """|m (a_Bcm - g)| of the tool: what an uncompensated sensor would read in free space."""
     tool = plant.GetBodyByName(TOOL_BODY)
@@ -180,8 +175,7 @@ def test_matches_the_contact_wrench_pressing_the_table_at_rest():
         GeometrySet(geometries(table) + geometries(handles.tool))))
     desired = builder.AddSystem(ConstantVectorSource(np.concatenate([q_press, np.zeros(7)])))
     add_driver(builder, plant, handles, desired)
-    sensor = builder.AddNamedSystem("ft_sensor", WristForceTorqueSensor(plant, PERIOD))
-    connect_sensor(builder, plant, sensor)
+    sensor = WristForceTorqueSensor.AddToBuilder(builder, plant, PERIOD)
     tool = plant.GetBodyByName(TOOL_BODY)
     truth = builder.AddNamedSystem("contact_wrench", ContactWrenchSensor(
         tool.index(), plant.GetCollisionGeometriesForBody(tool),
@@ -216,8 +210,7 @@ def test_reads_zero_in_free_space_at_rest_and_while_accelerating():
     desired = builder.AddSystem(TrajectorySource(
         sinusoid(Q0, 0.25, 4.0, duration, hold=hold), 1))
     add_driver(builder, plant, handles, desired)
-    sensor = builder.AddNamedSystem("ft_sensor", WristForceTorqueSensor(plant, PERIOD))
-    connect_sensor(builder, plant, sensor)
+    sensor = WristForceTorqueSensor.AddToBuilder(builder, plant, PERIOD)
     log = LogVectorOutput(sensor.get_output_port(), builder, PERIOD)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()

@@ -14,12 +14,14 @@ from hypothesis import strategies as st
 from pydrake.common.yaml import yaml_dump_typed
 
 from hfic_drake import scenario as sc
+from hfic_drake import scenario_loader
 from hfic_drake.cli import main
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import ScenarioError, load_scenario
+from hfic_drake.scenario import ScenarioError
+from hfic_drake.scenario_loader import load_scenario
 
 FILES = sorted(diagrams_dir().glob("*.yaml"))
-BASES = {p.stem: yaml.load(p.read_text(), Loader=sc._TaggedLoader) for p in FILES}
+BASES = {p.stem: yaml.load(p.read_text(), Loader=scenario_loader.TaggedLoader) for p in FILES}
 TAGS = ["Plane", "Cylinder", "HybridForceImpedance", "Conventional", "CartesianImpedance",
         "GravityCompensation", "Hold", "Circle", "Lissajous", "Arc", "ConstantForce",
         "ForceSteps", "MomentumObserver", "WristFTSensor", "GroundTruth", "IdealTorque",
@@ -44,7 +46,7 @@ _scales = st.sampled_from([-1.0, 0.0, 1e-6, 0.5, 2.0, 10.0, 1e6, float("nan"), f
 
 def _slots(node, out):
     """Every (container, key) of the tree, including inside tags."""
-    if isinstance(node, sc._Tagged):
+    if isinstance(node, scenario_loader.Tagged):
         node = node.value
     if isinstance(node, dict):
         for key, value in node.items():
@@ -58,7 +60,7 @@ def _slots(node, out):
 
 
 def _mappings(node, out):
-    if isinstance(node, sc._Tagged):
+    if isinstance(node, scenario_loader.Tagged):
         node = node.value
     if isinstance(node, dict):
         out.append(node)
@@ -83,7 +85,7 @@ def _represent_tagged(dumper, node):
     return dumper.represent_scalar(tag, "" if node.value is None else str(node.value))
 
 
-_Dumper.add_representer(sc._Tagged, _represent_tagged)
+_Dumper.add_representer(scenario_loader.Tagged, _represent_tagged)
 
 
 @st.composite
@@ -106,12 +108,12 @@ def mutants(draw) -> str:
             container[key] = value * draw(_scales)
         elif op == "delete" and isinstance(container, dict):
             del container[key]
-        elif op == "retag" and isinstance(value, sc._Tagged):
-            container[key] = sc._Tagged(draw(st.sampled_from(TAGS)), value.value)
-        elif op == "untag" and isinstance(value, sc._Tagged):
+        elif op == "retag" and isinstance(value, scenario_loader.Tagged):
+            container[key] = scenario_loader.Tagged(draw(st.sampled_from(TAGS)), value.value)
+        elif op == "untag" and isinstance(value, scenario_loader.Tagged):
             container[key] = value.value
         elif op == "tag":
-            container[key] = sc._Tagged(draw(st.sampled_from(TAGS)), value)
+            container[key] = scenario_loader.Tagged(draw(st.sampled_from(TAGS)), value)
     text = yaml.dump(data, Dumper=_Dumper, sort_keys=False)
     lines = text.splitlines(keepends=True)
     edit = draw(st.sampled_from(["none", "none", "none", "duplicate_line", "truncate"]))

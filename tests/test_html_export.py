@@ -22,7 +22,7 @@ from pydrake.geometry import Meshcat, MeshcatParams, Role
 from hfic_drake import visualization as vis
 from hfic_drake.builder import build_diagram
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import run_station
 
 DURATION = 0.3  # [s]

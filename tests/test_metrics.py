@@ -7,7 +7,7 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
-from hfic_drake.cli import format_comparison
+from hfic_drake.report import format_comparison
 from hfic_drake.metrics import (COMPARISON_KEYS, ENVELOPE_MARK, LOSS_ENTER_N, LOSS_EXIT_N, comparison_metrics,
                                 contact_loss_phases, hysteresis_spans)
 from hfic_drake.simulation import SimulationResult

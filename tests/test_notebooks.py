@@ -22,7 +22,8 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("
 # The package modules a notebook may use: its public API.
 PUBLIC_MODULES = {"hfic_drake", "hfic_drake.builder", "hfic_drake.executor",
                   "hfic_drake.metrics", "hfic_drake.overrides", "hfic_drake.resources",
-                  "hfic_drake.scenario", "hfic_drake.simulation", "hfic_drake.sweep",
+                  "hfic_drake.scenario", "hfic_drake.scenario_loader",
+                  "hfic_drake.simulation", "hfic_drake.sweep",
                   "hfic_drake.sweep_figures", "hfic_drake.visualization"}
 KERNEL = "hfic-test-python"
 

@@ -19,8 +19,8 @@ from pydrake.trajectories import PiecewisePolynomial
 from conftest import ARM
 from hfic_drake.arm import TCP_FRAME, TOOL_BODY, ArmDynamics, add_arm, make_arm_model
 from hfic_drake.robot_model import RobotModel
-from hfic_drake.surfaces import Plane
-from hfic_drake.observer import (MomentumObserver, external_torque_over_step, filter_pole,
+from hfic_drake.surfaces import PlaneGeometry
+from hfic_drake.observer import (MomentumObserverSystem, external_torque_over_step, filter_pole,
                                  observer_step, torque_over_step, wrench_from_joint_torque)
 
 PLANT_STEP = 1.0 / 3000.0
@@ -125,8 +125,8 @@ def closed_loop(gain: float, include_coriolis: bool = True, torque_sampling: str
     desired = builder.AddSystem(TrajectorySource(sinusoid(Q0, 0.25, 4.0, duration), 1))
     pd = add_driver(builder, plant, handles, desired)
     robot_model = builder.AddNamedSystem("robot_model", RobotModel(
-        ArmDynamics(model), Plane([0.0, 0.0, 0.0], np.eye(3)), nullspace_joint=2))
-    observer = builder.AddNamedSystem("observer", MomentumObserver(
+        ArmDynamics(model), PlaneGeometry([0.0, 0.0, 0.0], np.eye(3)), nullspace_joint=2))
+    observer = builder.AddNamedSystem("observer", MomentumObserverSystem(
         PERIOD, gain, include_coriolis=include_coriolis, torque_sampling=torque_sampling))
     builder.Connect(plant.get_state_output_port(handles.arm),
                     robot_model.GetInputPort("estimated_state"))
@@ -205,7 +205,7 @@ def test_wrench_from_joint_torque_inverts_the_jacobian_transpose(dynamics, rng):
 def test_observer_alone_recovers_a_static_wrench(dynamics):
     """At rest with tau = g - J^T W the external torque is J^T W: the estimate reaches it as
     1 - exp(-K_O t)."""
-    observer = MomentumObserver(PERIOD, gain=100.0)
+    observer = MomentumObserverSystem(PERIOD, gain=100.0)
     context = observer.CreateDefaultContext()
     terms = dynamics.evaluate(dynamics.create_context(), Q0, np.zeros(7))
     J, g = terms.J, terms.g

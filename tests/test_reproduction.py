@@ -1,6 +1,6 @@
 """REPRODUCTION.md is exactly what the stored results give (it cannot drift from them), every
 verdict in it is what its written criterion gives on the stored tables (a "no" is allowed),
-and the stored results are what the code simulates today."""
+and the stored results are what the code simulates."""
 
 import json
 import re
@@ -9,7 +9,7 @@ import numpy as np
 from hfic_drake import reproduction
 from hfic_drake.compare import compare
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 
 
 def test_document_matches_the_stored_results():

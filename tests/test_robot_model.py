@@ -12,18 +12,18 @@ from hfic_drake import control_laws as law
 from hfic_drake.arm import TCP_FRAME, ArmDynamics, RobotTerms, make_arm_model, reflected_inertia
 from hfic_drake.control_laws import DesiredMotion
 from hfic_drake.controllers import HybridForceImpedanceController
-from hfic_drake.observer import MomentumObserver
+from hfic_drake.observer import MomentumObserverSystem
 from hfic_drake.resources import diagrams_dir
 from hfic_drake.robot_model import RobotModel
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.builder import build_diagram
 from hfic_drake.simulation import run_station
-from hfic_drake.surfaces import Sphere
+from hfic_drake.surfaces import SphereGeometry
 from hfic_drake.task_space import compute_task_space, coriolis_x, external_task_forces
 from test_controllers import settings
 from test_task_space import NULLSPACE_JOINT, SURFACES
 
-EVERY_SURFACE = dict(SURFACES, sphere=Sphere([0.55, 0.0, 0.1], 0.15))
+EVERY_SURFACE = dict(SURFACES, sphere=SphereGeometry([0.55, 0.0, 0.1], 0.15))
 TOLERANCE = 1e-9
 
 
@@ -139,7 +139,7 @@ def test_observer_on_the_shared_model_equals_its_own_model(dynamics, rng):
     own model, as it evaluated them before."""
     links, _ = make_arm_model(ARM.arm_model, ARM.tool_model, 0.0)
     exact = ExactModel(ArmDynamics(links))
-    observer = MomentumObserver(1e-3, 100.0, rotor_inertia=reflected_inertia(dynamics.plant))
+    observer = MomentumObserverSystem(1e-3, 100.0, rotor_inertia=reflected_inertia(dynamics.plant))
     context = observer.CreateDefaultContext()
     model_context = dynamics.create_context()
     assert reflected_inertia(dynamics.plant).min() > 0.0

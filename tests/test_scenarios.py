@@ -1,13 +1,22 @@
 """Scenario files: every shipped file loads and runs; malformed files fail clearly."""
 
+import dataclasses as dc
+import subprocess
+import sys
+import types
+import typing
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
+from pydrake.common.schema import Transform
 
 from hfic_drake.builder import build_diagram
+from hfic_drake.compare import variant_scenario
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import ScenarioError, load_scenario
+from hfic_drake.scenario import Scenario, ScenarioError
+from hfic_drake.scenario_loader import Tagged, TaggedLoader, load_scenario
 from hfic_drake.simulation import run_station
 
 SCENARIOS = sorted(diagrams_dir().glob("*.yaml"))
@@ -75,3 +84,99 @@ def test_unreachable_path_is_reported_before_simulating():
 def test_path_off_the_table_is_reported_at_load():
     with pytest.raises(ScenarioError, match="'path' leaves the surface"):
         load_scenario(diagrams_dir() / "approach_flat.yaml", "path: !Hold {uv: [1.5, 0.0]}")
+
+
+ONE_OF_EVERYTHING = Path(__file__).parent / "scenarios" / "one_of_everything.yaml"
+
+
+def _schema_tags(schema, seen=None) -> set[str]:
+    """Every YAML tag the schema accepts: each dataclass of a union, and Drake's rotations."""
+    seen = set() if seen is None else seen
+    if schema in seen:
+        return set()
+    seen.add(schema)
+    tags = set()
+    if typing.get_origin(schema) in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(schema) if dc.is_dataclass(a)]
+        if len(options) > 1:
+            tags |= {a.__name__ for a in options}
+        for a in typing.get_args(schema):
+            tags |= _schema_tags(a, seen)
+    elif typing.get_origin(schema) in (list, dict):
+        for a in typing.get_args(schema):
+            tags |= _schema_tags(a, seen)
+    elif dc.is_dataclass(schema):
+        for hint in typing.get_type_hints(schema).values():
+            tags |= _schema_tags(hint, seen)
+    elif schema is Transform:
+        tags |= {"Rpy", "AngleAxis", "Identity"}
+    return tags
+
+
+def _used_tags(text: str) -> set[str]:
+    tags = set()
+
+    def walk(node):
+        if isinstance(node, Tagged):
+            tags.add(node.tag)
+            walk(node.value)
+        elif isinstance(node, dict):
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(yaml.load(text, Loader=TaggedLoader))
+    return tags
+
+
+def test_one_of_everything_uses_every_tag():
+    text = ONE_OF_EVERYTHING.read_text()
+    used = _used_tags(text)
+    for variant in yaml.load(text, Loader=TaggedLoader)["variants"].values():
+        used |= _used_tags(variant)
+    expected = _schema_tags(Scenario)
+    assert {"Plane", "WristFTSensor", "IdealTorque", "AngleAxis"} <= expected
+    assert used == expected, f"unused: {expected - used}, unknown: {used - expected}"
+
+
+@pytest.fixture(scope="module")
+def one_of_everything():
+    return load_scenario(ONE_OF_EVERYTHING)  # (checks every variant against the models)
+
+
+@pytest.mark.parametrize("name", ["wrist_ft_hybrid", "conventional_flat_observer",
+                                  "impedance_arc_ground_truth", "floating_hold",
+                                  "hybrid_without_approach"])
+def test_one_of_everything_builds_and_runs(one_of_everything, name):
+    assert set(one_of_everything.variants) == {
+        "wrist_ft_hybrid", "conventional_flat_observer", "impedance_arc_ground_truth",
+        "floating_hold", "hybrid_without_approach"}
+    scenario = variant_scenario(one_of_everything, name)
+    station = build_diagram(scenario)
+    result = run_station(station, 0.1, progress=False)
+    assert result.t[-1] == pytest.approx(0.1, abs=2e-3)
+    for log in (result.q, result.tau_commanded, result.measured_wrench):
+        assert np.all(np.isfinite(log))
+    if scenario.approach is not None:
+        # Still in the air: no contact, and every force source reads (about) nothing.
+        assert np.all(result.contact_wrench == 0.0)
+        assert np.abs(result.measured_wrench[:, 3:]).max() < 1.0
+    else:
+        # Started on the surface at the path start, pressing as the desired force rises.
+        assert result.normal_force[-1] > 0.5 and result.pad_gap[-1] < 0.0
+    # The diagram exports its main ports under Drake's names, and is named.
+    for port in ("state", "actuation", "commanded_torque", "contact_wrench",
+                 "measured_wrench"):
+        assert station.diagram.HasOutputPort(port)
+    assert station.diagram.get_name() == "hfic_" + type(scenario.controller).__name__
+
+
+def test_the_schema_loads_no_drake_systems():
+    code = ("import sys, hfic_drake.scenario; "
+            "print(sorted(m for m in sys.modules if m.startswith('pydrake.systems')"
+            " or (m.startswith('hfic_drake.') and m != 'hfic_drake.scenario')))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True).stdout.strip()
+    assert loaded == "[]"

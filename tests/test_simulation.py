@@ -8,7 +8,7 @@ import pytest
 from hfic_drake.builder import build_diagram
 from hfic_drake.cli import main
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import SimulationResult, run_station, simulate
 from test_models import pad_depth_for_force, pad_insets
 
@@ -57,7 +57,7 @@ def test_result_round_trips_through_npz(pressing, tmp_path):
     assert loaded.path_start_time == pressing.path_start_time
 
 
-def test_logs_hold_what_the_issue_lists(pressing):
+def test_logs_have_the_documented_shapes(pressing):
     r = pressing
     N = len(r.t)
     for name, shape in [("q", (N, 7)), ("v", (N, 7)), ("tau_commanded", (N, 7)),

@@ -89,7 +89,7 @@ def test_each_run_of_a_speed_curve_holds_its_whole_path(scale):
     from hfic_drake.compare import covering_duration
     from hfic_drake.overrides import with_overrides
     from hfic_drake.resources import diagrams_dir
-    from hfic_drake.scenario import load_scenario
+    from hfic_drake.scenario_loader import load_scenario
 
     base = load_scenario(diagrams_dir() / "exp3_cylinder_fast.yaml")
     duration = covering_duration(base, scale)

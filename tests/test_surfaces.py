@@ -8,7 +8,8 @@ from pydrake.geometry import Cylinder as DrakeCylinder
 from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform, RotationMatrix
 
-from hfic_drake.surfaces import Cylinder, Plane, Sphere, Surface, surface_from_shape
+from hfic_drake.surfaces import (CylinderGeometry, PlaneGeometry, SphereGeometry, SurfaceGeometry,
+                                 surface_from_shape)
 
 H = 1e-6  # finite-difference step (m, or s along p0 + t pdot)
 N_POINTS = 25
@@ -32,7 +33,7 @@ def make_plane(rng):
     def sample():
         return origin + R @ np.array([*rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.02, 0.02)])
 
-    return Plane(origin, R), sample
+    return PlaneGeometry(origin, R), sample
 
 
 def make_cylinder(rng):
@@ -46,7 +47,7 @@ def make_cylinder(rng):
         radial /= np.linalg.norm(radial)
         return center + rng.uniform(-0.5, 0.5) * axis + (radius + rng.uniform(-0.02, 0.02)) * radial
 
-    return Cylinder(center, axis, radius, zero_direction), sample
+    return CylinderGeometry(center, axis, radius, zero_direction), sample
 
 
 def make_sphere(rng):
@@ -59,7 +60,7 @@ def make_sphere(rng):
             if abs(n[2]) < 0.9:
                 return center + (radius + rng.uniform(-0.02, 0.02)) * n
 
-    return Sphere(center, radius), sample
+    return SphereGeometry(center, radius), sample
 
 
 @pytest.fixture(params=[make_plane, make_cylinder, make_sphere],
@@ -138,13 +139,13 @@ def test_methods_accept_lists_and_return_float64(case):
                          (surface.frame_rate(p, [0.1, 0.2, 0.3]), (3, 3)),
                          (surface.coordinates(p), (3,)), (surface.point(0.1, 0.2), (3,))]:
         assert value.dtype == np.float64 and value.shape == shape
-    assert isinstance(surface, Surface) and surface.name in ("plane", "cylinder", "sphere")
+    assert isinstance(surface, SurfaceGeometry) and surface.name in ("plane", "cylinder", "sphere")
 
 
 def test_plane_known_values():
     rng = np.random.default_rng(1)
     origin, R = rng.uniform(-1, 1, 3), random_rotation(rng)
-    plane = Plane(origin, R)
+    plane = PlaneGeometry(origin, R)
     p = origin + 0.4 * R[:, 0] - 0.2 * R[:, 1] + 0.003 * R[:, 2]
     assert plane.phi(p) == pytest.approx(0.003, abs=1e-15)
     np.testing.assert_allclose(plane.coordinates(p), [0.4, -0.2, 0.003], rtol=0, atol=1e-15)
@@ -154,7 +155,7 @@ def test_plane_known_values():
 
 def test_cylinder_known_values():
     c = np.array([0.5, -0.1, 0.3])
-    cylinder = Cylinder(c, [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0])
+    cylinder = CylinderGeometry(c, [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0])
     top = cylinder.point(0.2, 0.0)
     np.testing.assert_allclose(top, c + [0.2, 0.0, 0.1], rtol=0, atol=1e-15)
     # At the top t1 = a = x, n = z and t2 = n x a = z x x = y.
@@ -178,7 +179,7 @@ def test_cylinder_known_values():
 
 
 def test_cylinder_angle_is_in_half_open_interval():
-    cylinder = Cylinder([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0])
+    cylinder = CylinderGeometry([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0])
     # The bottom seen from an infinitesimally negative beta: atan2 alone would give -pi here.
     assert cylinder.coordinates([0.0, 1e-300, -0.1])[1] == np.pi
     assert cylinder.coordinates([0.0, 0.0, -0.1])[1] == np.pi
@@ -186,7 +187,7 @@ def test_cylinder_angle_is_in_half_open_interval():
 
 def test_sphere_known_values():
     c = np.array([0.1, 0.2, 0.3])
-    sphere = Sphere(c, 0.2)
+    sphere = SphereGeometry(c, 0.2)
     p = c + [0.0, 0.25, 0.0]  # 5 cm outside on the +y equator
     np.testing.assert_allclose(sphere.coordinates(p), [np.pi / 2, 0.0, 0.05], rtol=0, atol=1e-15)
     # n = y, t1 = world z projected = z, t2 = n x t1 = y x z = x (toward decreasing azimuth).
@@ -203,7 +204,7 @@ def test_sphere_known_values():
 def test_sphere_frame_rate_inside_the_pole_cone():
     rng = np.random.default_rng(7)
     c, radius = np.array([0.1, 0.2, 0.3]), 0.15
-    sphere = Sphere(c, radius)
+    sphere = SphereGeometry(c, radius)
     for n_z in (0.995, -0.995):  # inside the cone where t1 comes from world x
         azimuth = rng.uniform(-np.pi, np.pi)
         n = np.array([*(np.sqrt(1 - n_z**2) * np.array([np.cos(azimuth), np.sin(azimuth)])), n_z])
@@ -217,9 +218,9 @@ def test_sphere_frame_rate_inside_the_pole_cone():
 
 def test_surfaces_store_copies():
     origin, R, center, axis = np.zeros(3), np.eye(3), np.zeros(3), np.array([0.0, 0.0, 1.0])
-    plane = Plane(origin, R)
-    cylinder = Cylinder(center, axis, 0.1, [1.0, 0.0, 0.0])
-    sphere = Sphere(center, 0.1)
+    plane = PlaneGeometry(origin, R)
+    cylinder = CylinderGeometry(center, axis, 0.1, [1.0, 0.0, 0.0])
+    sphere = SphereGeometry(center, 0.1)
     origin[:] = 1.0
     R[:] = 0.0
     center[:] = 5.0
@@ -233,15 +234,15 @@ def test_surfaces_store_copies():
 
 
 @pytest.mark.parametrize("make, match", [
-    (lambda: Plane([0, 0, 0], np.diag([1.0, 1.0, -1.0])), "R_WP"),
-    (lambda: Plane([0, 0, 0], 2 * np.eye(3)), "R_WP"),
-    (lambda: Plane([0, 0], np.eye(3)), "origin_W"),
-    (lambda: Cylinder([0, 0, 0], [0, 0, 1], 0.0, [1, 0, 0]), "radius"),
-    (lambda: Cylinder([0, 0, 0], [0, 0, 1], -0.1, [1, 0, 0]), "radius"),
-    (lambda: Cylinder([0, 0, 0], [0, 0, 1], 0.1, [0, 0, -2]), "zero_direction_W"),
-    (lambda: Cylinder([0, 0, 0], [0, 0, 1], 0.1, [0, 0, 0]), "zero_direction_W"),
-    (lambda: Cylinder([0, 0, 0], [0, 0, 0], 0.1, [1, 0, 0]), "axis_W"),
-    (lambda: Sphere([0, 0, 0], 0.0), "radius"),
+    (lambda: PlaneGeometry([0, 0, 0], np.diag([1.0, 1.0, -1.0])), "R_WP"),
+    (lambda: PlaneGeometry([0, 0, 0], 2 * np.eye(3)), "R_WP"),
+    (lambda: PlaneGeometry([0, 0], np.eye(3)), "origin_W"),
+    (lambda: CylinderGeometry([0, 0, 0], [0, 0, 1], 0.0, [1, 0, 0]), "radius"),
+    (lambda: CylinderGeometry([0, 0, 0], [0, 0, 1], -0.1, [1, 0, 0]), "radius"),
+    (lambda: CylinderGeometry([0, 0, 0], [0, 0, 1], 0.1, [0, 0, -2]), "zero_direction_W"),
+    (lambda: CylinderGeometry([0, 0, 0], [0, 0, 1], 0.1, [0, 0, 0]), "zero_direction_W"),
+    (lambda: CylinderGeometry([0, 0, 0], [0, 0, 0], 0.1, [1, 0, 0]), "axis_W"),
+    (lambda: SphereGeometry([0, 0, 0], 0.0), "radius"),
 ])
 def test_bad_constructor_arguments_raise(make, match):
     with pytest.raises(ValueError, match=match):
@@ -249,18 +250,18 @@ def test_bad_constructor_arguments_raise(make, match):
 
 
 def test_singular_points_raise():
-    cylinder = Cylinder([0, 0, 0], [0, 0, 1], 0.1, [1, 0, 0])
+    cylinder = CylinderGeometry([0, 0, 0], [0, 0, 1], 0.1, [1, 0, 0])
     with pytest.raises(ValueError, match="axis"):
         cylinder.gradient([0.0, 0.0, 0.4])
     with pytest.raises(ValueError, match="centre"):
-        Sphere([1, 2, 3], 0.1).frame([1, 2, 3])
+        SphereGeometry([1, 2, 3], 0.1).frame([1, 2, 3])
 
 
 def test_factory_box_gives_its_top_face():
     X_WG = RigidTransform(RotationMatrix.MakeXRotation(0.3) @ RotationMatrix.MakeZRotation(1.1),
                           [0.4, -0.2, 0.1])
     plane = surface_from_shape(Box(1.0, 1.0, 0.05), X_WG)
-    assert isinstance(plane, Plane)
+    assert isinstance(plane, PlaneGeometry)
     R = X_WG.rotation().matrix()
     top_centre = X_WG.translation() + 0.025 * R[:, 2]
     np.testing.assert_allclose(plane.coordinates(top_centre), np.zeros(3), rtol=0, atol=1e-15)
@@ -284,7 +285,7 @@ def test_factory_horizontal_cylinder_has_beta_zero_on_top():
     center = np.array([0.5, 0.0, 0.2])
     X_WG = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), center)  # geometry z -> world x
     cylinder = surface_from_shape(DrakeCylinder(0.1, 0.6), X_WG)
-    assert isinstance(cylinder, Cylinder)
+    assert isinstance(cylinder, CylinderGeometry)
     top = center + [0.0, 0.0, 0.1]
     np.testing.assert_allclose(cylinder.point(0.0, 0.0), top, rtol=0, atol=1e-15)
     assert abs(cylinder.frame(top)[:, 0] @ [1.0, 0.0, 0.0]) == pytest.approx(1.0, abs=1e-15)
@@ -299,7 +300,7 @@ def test_factory_vertical_cylinder_has_beta_zero_along_world_x():
 
 def test_factory_sphere():
     sphere = surface_from_shape(DrakeSphere(0.2), RigidTransform([0.1, 0.2, 0.3]))
-    assert isinstance(sphere, Sphere)
+    assert isinstance(sphere, SphereGeometry)
     assert sphere.phi([0.1, 0.2, 0.51]) == pytest.approx(0.01, abs=1e-15)
 
 

@@ -20,7 +20,8 @@ from hfic_drake.executor import SINGLE_THREADED, dask_client, scenario_from_text
 from hfic_drake.metrics import comparison_metrics
 from hfic_drake.overrides import with_overrides
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import ScenarioError, dump_scenario, load_scenario
+from hfic_drake.scenario import ScenarioError
+from hfic_drake.scenario_loader import dump_scenario, load_scenario
 from hfic_drake.simulation import simulate
 from hfic_drake.sweep import SweepResult, load_sweep, metric_names, run_sweep
 

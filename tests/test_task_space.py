@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from conftest import random_configuration
-from hfic_drake.surfaces import Cylinder, Plane
+from hfic_drake.surfaces import CylinderGeometry, PlaneGeometry
 from hfic_drake.task_space import I_V, X_ROWS, compute_task_space
 
 SURFACES = {
-    "plane": Plane([0.55, 0.0, 0.25], np.eye(3)),
-    "cylinder": Cylinder([0.55, 0.0, 0.15], [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0]),
+    "plane": PlaneGeometry([0.55, 0.0, 0.25], np.eye(3)),
+    "cylinder": CylinderGeometry([0.55, 0.0, 0.15], [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0]),
 }
 NULLSPACE_JOINT = 2
 

@@ -11,8 +11,8 @@ from pydrake.systems.primitives import LogVectorOutput, Saturation, TrajectorySo
 from pydrake.trajectories import PiecewisePolynomial
 
 from hfic_drake.arm import add_arm, make_arm_model
-from hfic_drake.scenario import Robot
-from hfic_drake.torque_loop import (FlexibleJointParameters, coupled_step_matrix,
+from hfic_drake.scenario import FlexibleJointParameters, Robot
+from hfic_drake.torque_loop import (JointDrive, coupled_step_matrix, drive_parameters_from_model,
                                     initial_motor_state, joint_mode_frequencies,
                                     link_torque_law, make_joint_drive, make_torque_loop,
                                     motor_acceleration, motor_torque_law, set_motor_state)
@@ -40,27 +40,37 @@ def _random_signals(rng):
 # Parameters and law.
 
 
+def make_drive(**parameters) -> JointDrive:
+    """The scenario's drive (with `parameters` changed) under the robot's shaped inertia."""
+    return JointDrive(FlexibleJointParameters(**parameters), ARM.motor_inertia_scale)
+
+
 def test_defaults_are_the_model_files_drive():
-    p = FlexibleJointParameters()
-    assert FlexibleJointParameters.from_model(ARM.arm_model) == p
-    np.testing.assert_allclose(p.B, 160.0 ** 2 * np.array(p.rotor_inertia))
+    parameters = FlexibleJointParameters()
+    assert drive_parameters_from_model(ARM.arm_model) == parameters
+    p = make_drive()
+    np.testing.assert_allclose(p.B, 160.0 ** 2 * np.array(parameters.rotor_inertia))
     np.testing.assert_allclose(p.B_theta, ARM.motor_inertia_scale * p.B)
-    np.testing.assert_allclose(p.torque_limit, LIMITS)
+    np.testing.assert_allclose(parameters.torque_limit, LIMITS)
 
 
 @pytest.mark.parametrize("field, value", [("stiffness", [1.0] * 6), ("damping", [-1.0] * 7),
-                                          ("inertia_scale", 0.0),
                                           ("friction_compensation", 2.0)])
 def test_bad_parameters_are_refused(field, value):
     with pytest.raises(ValueError, match=field):
         FlexibleJointParameters(**{field: value})
 
 
+def test_bad_inertia_scale_is_refused():
+    with pytest.raises(ValueError, match="inertia_scale"):
+        JointDrive(FlexibleJointParameters(), 0.0)
+
+
 @pytest.mark.parametrize("compensation", [0.0, 1.0])
 def test_law_shapes_the_motor_inertia(rng, compensation):
     """Controller + motor = B_theta thetadd + tau_J + D_s (thetad - qdot)
     + (B_theta / B)(1 - c) F thetad = u (Albu-Schaeffer et al. 2007, with the two extras)."""
-    p = FlexibleJointParameters(friction_compensation=compensation)
+    p = make_drive(friction_compensation=compensation)
     s = _random_signals(rng)
     tau_m = motor_torque_law(p, **s)
     thetadd = motor_acceleration(p, tau_m, s["theta"], s["thetadot"], s["q"], s["qdot"])
@@ -80,7 +90,7 @@ def test_law_shapes_the_motor_inertia(rng, compensation):
 
 
 def test_diagram_evaluates_the_law(rng):
-    p = FlexibleJointParameters(motor_torque_limit=None)
+    p = make_drive(motor_torque_limit=None)
     loop = make_torque_loop(p)
     assert [loop.get_input_port(i).get_name() for i in range(loop.num_input_ports())] == \
         ["commanded_torque", "link_state"]
@@ -95,7 +105,7 @@ def test_diagram_evaluates_the_law(rng):
     np.testing.assert_allclose(loop.GetOutputPort("motor_torque").Eval(context),
                                motor_torque_law(p, **s), rtol=1e-12, atol=1e-9)
     # Command saturation on (default limits): a command beyond the limit is clipped.
-    saturated = make_torque_loop(FlexibleJointParameters(motor_torque_limit=None))
+    saturated = make_torque_loop(make_drive(motor_torque_limit=None))
     c2 = saturated.CreateDefaultContext()
     saturated.GetInputPort("commanded_torque").FixValue(c2, 3.0 * LIMITS)
     saturated.GetInputPort("link_state").FixValue(c2, np.concatenate([s["q"], s["qdot"]]))
@@ -107,7 +117,7 @@ def test_diagram_evaluates_the_law(rng):
 
 def test_default_state_carries_the_initial_torque(rng):
     """make_torque_loop(p, h, q0, tau0) starts with the springs carrying tau0 at q0."""
-    p = FlexibleJointParameters()
+    p = make_drive()
     tau0 = rng.uniform(-30, 30, 7)
     loop = make_torque_loop(p, H, Q0, tau0)
     context = loop.CreateDefaultContext()
@@ -124,7 +134,7 @@ def test_default_state_carries_the_initial_torque(rng):
 
 def test_joint_drive_steps_the_motor_exactly(rng):
     """The zero-order-hold step equals a fine RK4 integration of the motor ODE."""
-    p = FlexibleJointParameters()
+    p = make_drive()
     drive = make_joint_drive(p, H)
     s = _random_signals(rng)
     tau_m = rng.uniform(-40, 40, 7)
@@ -154,7 +164,7 @@ def test_joint_modes_are_resolved_and_damped(link_model, rng):
     """At several poses: every link-side joint mode has omega h < 1 (>= 6 samples per period;
     the worst is joint 7, the tool's spin), and the coupled discrete map of torque loop and
     plant step has every vibration mode strictly inside the unit circle."""
-    p = FlexibleJointParameters()
+    p = make_drive()
     context = link_model.CreateDefaultContext()
     for k in range(5):
         q = Q0 + (0.0 if k == 0 else rng.uniform(-0.8, 0.8, 7))
@@ -200,7 +210,7 @@ RISE_TIME_MS = np.array([22.0, 22.0, 24.0, 24.0, 24.0, 32.0, 32.0])  # as docume
 def test_blocked_link_torque_step_tracks():
     """A step of 20 % of the rated torque on all joints: rise times as documented, ~5 %
     overshoot, < 0.5 % steady-state error after 1 s, motor torque unsaturated (4x step)."""
-    p = FlexibleJointParameters()
+    p = make_drive()
     step = 0.2 * LIMITS
     t, tau, tau_m = _blocked_step(p, step, 1.0)
     y = tau / step[:, None]
@@ -217,7 +227,7 @@ def test_blocked_link_saturated_step_settles_at_the_limit():
     """A command of 1.5x the rated torque: the command is clipped to the limit, the motor
     torque never exceeds it, and the joint torque settles on the limit (stable under both
     saturations)."""
-    p = FlexibleJointParameters()
+    p = make_drive()
     t, tau, tau_m = _blocked_step(p, 1.5 * LIMITS, 1.0)
     assert np.all(np.abs(tau_m) <= LIMITS[:, None] + 1e-9)
     np.testing.assert_allclose(tau[:, -1], LIMITS, rtol=0.005)
@@ -254,7 +264,7 @@ FREQUENCY = 0.25  # [Hz]
 def _simulate_arm(torque_loop: str, duration: float, amplitude: float):
     """The arm tracking q0 + amplitude sin(2 pi f t) under the PD; `torque_loop` is 'ideal'
     (rigid joints, plant with B_theta, torque applied as commanded) or 'flexible_joint'."""
-    p = FlexibleJointParameters()
+    p = make_drive()
     flexible = torque_loop == "flexible_joint"
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(

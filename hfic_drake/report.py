@@ -1,0 +1,63 @@
+"""Text tables of runs: the summary of one run and the comparison of several, as `hfic run`,
+`hfic compare` and REPRODUCTION.md print them."""
+
+from .metrics import ENVELOPE_MARK
+
+SUMMARY_ROWS = [
+    ("controller", "controller", "{}"),
+    ("duration_s", "simulated time [s]", "{:.3f}"),
+    ("wall_time_s", "wall time [s]", "{:.2f}"),
+    ("realtime_factor", "real-time factor", "{:.3f}"),
+    ("mean_contact_force_N", "mean contact force [N]", "{:.3f}"),
+    ("max_contact_force_N", "max contact force [N]", "{:.3f}"),
+    ("final_contact_force_N", "final contact force [N]", "{:.3f}"),
+    ("max_joint_speed_rad_s", "max joint speed [rad/s]", "{:.3f}"),
+    ("max_tcp_speed_m_s", "max TCP speed [m/s]", "{:.3f}"),
+    ("max_jbar_condition", "max cond(J_bar)", "{:.1f}"),
+]
+
+
+def format_summary(values: dict) -> str:
+    """One row per entry of SUMMARY_ROWS, from `metrics.summary` of a run."""
+    width = max(len(label) for _, label, _ in SUMMARY_ROWS)
+    return "\n".join(f"  {label:<{width}}  {fmt.format(values[key])}"
+                     for key, label, fmt in SUMMARY_ROWS)
+
+
+COMPARISON_ROWS = [
+    ("force_rms_error_N", "force RMS error [N]", "{:.4f}"),
+    ("force_max_error_N", "force max error [N]", "{:.4f}"),
+    ("force_mean_error_N", "force mean error [N]", "{:+.4f}"),
+    ("min_force_N", "min force [N]", "{:.3f}"),
+    ("contact_loss_count", "contact-loss phases", "{:d}"),
+    ("contact_loss_time_s", "contact-loss time [s]", "{:.3f}"),
+    ("lift_off_count", "lift-offs (gap > 1 mm)", "{:d}"),
+    ("max_lift_off_m", "max pad gap [m]", "{:.4f}"),
+    ("reimpact_count", "re-impacts", "{:d}"),
+    ("max_reimpact_force_N", "max re-impact force [N]", "{:.3f}"),
+    ("activation_fallback_count", "activation fallbacks", "{:d}"),
+    ("max_penetration_m", "max pad compression [m]", "{:.4f}"),
+    ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}"),
+    ("tracking_max_error_m", "tracking max error [m]", "{:.4f}"),
+    ("peak_tcp_speed_m_s", "peak TCP speed [m/s]", "{:.3f}"),
+    ("peak_tcp_angular_speed_rad_s", "peak TCP angular speed [rad/s]", "{:.3f}"),
+    ("peak_joint_speed_norm_rad_s", "peak ||qdot|| [rad/s]", "{:.3f}"),
+    ("torque_saturation_time_s", "torque saturation [s]", "{:.3f}"),
+    ("velocity_saturation_time_s", "velocity saturation [s]", "{:.3f}"),
+]
+
+
+def format_comparison(table: dict[str, dict]) -> str:
+    """Rows: metrics; columns: variants. A run that left the robot's envelope (joint speed
+    or torque at its limit) is marked in its column header and named below the table."""
+    flagged = {n: m["envelope_violation"] for n, m in table.items() if m["envelope_violation"]}
+    names = [f"{n} {ENVELOPE_MARK}" if n in flagged else n for n in table]
+    width = max(len(label) for _, label, _ in COMPARISON_ROWS)
+    col = max(12, *(len(n) for n in names))
+    lines = [f"  {'':<{width}}  " + "  ".join(f"{n:>{col}}" for n in names)]
+    for key, label, fmt in COMPARISON_ROWS:
+        lines.append(f"  {label:<{width}}  " + "  ".join(
+            f"{fmt.format(m[key]):>{col}}" for m in table.values()))
+    lines += [f"  {ENVELOPE_MARK} {n}: left the robot's envelope ({why}); not a valid run"
+              for n, why in flagged.items()]
+    return "\n".join(lines)
