@@ -35,7 +35,7 @@ from .executor import TasksInterrupted
 from .robot_model import SingularityError
 from .scenario import DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, range_error
 from .scenario_loader import load_scenario
-from .simulation import Interrupted
+from .simulation import Interrupted, StopKind
 
 EXIT_NUMERICAL_FAULT, EXIT_USER_ERROR, EXIT_SAFETY, EXIT_INTERRUPTED = 1, 2, 3, 130
 _SHOWN_VIOLATIONS = 20  # lines of the warning block; --json has them all
@@ -146,7 +146,7 @@ def _report_violations(name: str, result) -> None:
 
 def _safety_exit(args, results: dict) -> int:
     """3 if a run was stopped by a safety limit, or had a violation under --strict."""
-    stopped = {n: r for n, r in results.items() if r.stop_reason.startswith("safety stop")}
+    stopped = {n: r for n, r in results.items() if r.stop_kind == StopKind.SAFETY}
     for name, result in stopped.items():
         print(f"hfic: {name}: the run stopped at t = {result.duration:.4f} s: "
               f"{result.stop_reason}", file=sys.stderr)

@@ -69,19 +69,9 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     return runs
 
 
-def metrics_of_run(result: SimulationResult) -> dict:
-    """The comparison metrics of a run; one that the safety reflex stopped (safety.on_limit:
-    stop) left the robot's envelope, whatever its log shows."""
-    metrics = comparison_metrics(result)
-    if result.partial:
-        metrics["within_envelope"] = False
-        metrics["envelope_violation"] = result.stop_reason
-    return metrics
-
-
 def metrics_of_text(scenario_yaml: str) -> dict:
     """Task: the comparison metrics of one run (the logs stay in the worker)."""
-    return metrics_of_run(simulate_text(scenario_yaml))
+    return comparison_metrics(simulate_text(scenario_yaml))
 
 
 def covering_duration(scenario: Scenario, speed_scale: float) -> float:
@@ -111,8 +101,8 @@ def speed_curves(scenario: Scenario, names: list[str], scales: list[float],
         metrics = []
         for (n, scale), text in zip(probes, texts):
             try:
-                metrics.append(metrics_of_run(simulate(scenario_from_text(text),
-                                                       progress=progress)))
+                metrics.append(comparison_metrics(simulate(scenario_from_text(text),
+                                                           progress=progress)))
             except Interrupted as e:
                 raise _in_run(e, n, f"variant '{n}' at speed_scale {scale:.4f}") from None
     else:

@@ -5,7 +5,7 @@ Keys are in SI units and documented in the README (section "Summary keys").
 
 import numpy as np
 
-from .simulation import SimulationResult
+from .simulation import SimulationResult, StopKind
 
 CONTACT_THRESHOLD_N = 0.5  # [N] above this normal force the tool counts as in contact
 # A contact-loss phase: the true normal force falls below LOSS_ENTER_N and stays below
@@ -139,7 +139,8 @@ COMPARISON_KEYS = (
 
 def comparison_metrics(result: SimulationResult, mask: np.ndarray | None = None) -> dict:
     """The metrics of `hfic compare` over `mask` (default: the path phase, after blending);
-    keys documented in the README."""
+    keys documented in the README. A run that the safety reflex stopped left the robot's
+    envelope, whatever its log shows."""
     mask = phase_mask(result) if mask is None else mask
     period = float(np.median(np.diff(result.t)))
     phases = contact_loss_phases(result, mask)
@@ -152,6 +153,8 @@ def comparison_metrics(result: SimulationResult, mask: np.ndarray | None = None)
     torque_time = float(torque_saturated[mask].sum() * period)
     velocity_time = float(velocity_saturated[mask].sum() * period)
     violation = envelope_violation(torque_time, velocity_time)
+    if result.stop_kind == StopKind.SAFETY:
+        violation = " + ".join(filter(None, [violation, result.stop_reason]))
     return {
         **force_errors(result, mask),
         "min_force_N": float(result.normal_force[mask].min()),

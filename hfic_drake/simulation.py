@@ -7,6 +7,7 @@ metrics, the CLI and the notebooks read. A run that ended early (a safety stop, 
 """
 
 import dataclasses as dc
+import enum
 import json
 import sys
 import time
@@ -25,6 +26,14 @@ from .scenario_loader import dump_scenario
 _TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition  # a safety stop
 _CHUNK = 0.05  # [s] of simulated time between progress updates
 _PROGRESS_AFTER = 2.0  # [s] of wall time before a progress bar appears
+
+
+class StopKind(enum.StrEnum):
+    """Why a run ended before its duration (NONE: it did not)."""
+
+    NONE = ""
+    SAFETY = "safety"  # the safety reflex (safety.on_limit: stop, or a non-finite value)
+    SIGNAL = "signal"  # SIGINT or SIGTERM
 
 
 @dc.dataclass
@@ -67,6 +76,7 @@ class SimulationResult:
     violations_json: str = "[]"
     partial: bool = False  # the run ended before the requested duration...
     stop_reason: str = ""  # ...for this reason (a safety stop, or the signal that ended it)
+    stop_kind: StopKind = StopKind.NONE  # ...of this kind
 
     @property
     def violations(self) -> list[dict]:
@@ -87,6 +97,8 @@ class SimulationResult:
         for name in ("scenario_yaml", "controller", "violations_json", "stop_reason"):
             if name in values:
                 values[name] = str(values[name])
+        if "stop_kind" in values:
+            values["stop_kind"] = StopKind(str(values["stop_kind"]))
         for name in ("path_start_time", "path_end_time", "duration", "wall_time_s",
                      "realtime_factor"):
             values[name] = float(values[name])
@@ -120,7 +132,7 @@ def run_station(station: Station, duration: float, progress: bool = True,
         before_run(simulator)
     start = time.perf_counter()
     bar = None
-    stop_reason, signal_name = "", None
+    stop_reason, stop_kind, signal_name = "", StopKind.NONE, None
     with interrupts.deferred():
         status = simulator.Initialize()
         t = 0.0
@@ -129,6 +141,7 @@ def run_station(station: Station, duration: float, progress: bool = True,
             if signal_name:
                 stop_reason = (f"interrupted by {signal_name} at t = {context.get_time():.3f} s "
                                f"of {duration:.3f} s")
+                stop_kind = StopKind.SIGNAL
                 break
             t = min(t + _CHUNK, duration)
             status = simulator.AdvanceTo(t)
@@ -141,11 +154,11 @@ def run_station(station: Station, duration: float, progress: bool = True,
                            bar_format="{desc} {n:.2f}/{total:.2f} s |{bar}| wall {elapsed} "
                            "eta {remaining}")
         if status.reason() == _TERMINATED:
-            stop_reason = f"safety stop: {status.message()}"
+            stop_reason, stop_kind = f"safety stop: {status.message()}", StopKind.SAFETY
     wall = time.perf_counter() - start
     if bar is not None:
         bar.close()
-    result = _collect(station, context, wall, context.get_time(), stop_reason)
+    result = _collect(station, context, wall, context.get_time(), stop_reason, stop_kind)
     if signal_name:
         raise Interrupted(result)
     return result
@@ -175,8 +188,8 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
     return result
 
 
-def _collect(station: Station, context, wall: float, duration: float,
-             stop_reason: str) -> SimulationResult:
+def _collect(station: Station, context, wall: float, duration: float, stop_reason: str,
+             stop_kind: StopKind) -> SimulationResult:
 
     def log(name):
         logger = station.loggers[name]
@@ -224,4 +237,4 @@ def _collect(station: Station, context, wall: float, duration: float,
         path_end_time=station.trajectory.end_time, duration=duration, wall_time_s=wall,
         realtime_factor=duration / wall if wall > 0 else float("inf"),
         violations_json=json.dumps([v.as_dict() for v in violations]),
-        partial=bool(stop_reason), stop_reason=stop_reason)
+        partial=bool(stop_reason), stop_reason=stop_reason, stop_kind=stop_kind)

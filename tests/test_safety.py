@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from hfic_drake.cli import main
+from hfic_drake.metrics import ENVELOPE_MARK, comparison_metrics
+from hfic_drake.report import format_comparison
 from hfic_drake.resources import diagrams_dir
 from hfic_drake.safety import Limits, Violation, exceedances, merge
-from hfic_drake.simulation import SimulationResult
+from hfic_drake.simulation import SimulationResult, StopKind
 
 LIMITS = Limits(velocity=np.full(7, 2.0), torque=np.full(7, 100.0), contact_force=50.0)
 PERIOD = 1e-3
@@ -78,6 +80,12 @@ def test_on_limit_stop_ends_the_run_at_the_first_overspeed(tmp_path, capsys):
     # The log ends at the first violation: over the limit there, within it before.
     assert abs(log.v[-1, joint - 1]) > log.velocity_limits[joint - 1]
     assert np.all(np.abs(log.v[:-1]) <= log.velocity_limits)
+    # Not a valid run, in the metrics and in the comparison table.
+    assert log.stop_kind == StopKind.SAFETY
+    metrics = comparison_metrics(log)
+    assert not metrics["within_envelope"] and "safety stop" in metrics["envelope_violation"]
+    table = format_comparison({"stopped": metrics})
+    assert f"stopped {ENVELOPE_MARK}" in table and "not a valid run" in table
 
 
 def test_on_limit_warn_lists_the_overspeed_and_strict_fails(tmp_path, capsys):
