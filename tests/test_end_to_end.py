@@ -1,7 +1,6 @@
 """Closed loops of the hybrid controller through the flexible-joint torque loop."""
 
 import numpy as np
-import pytest
 
 from hfic_drake.metrics import force_errors, phase_mask
 from hfic_drake.resources import diagrams_dir

@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
 
 from conftest import ARM
-from hfic_drake.arm import TCP_FRAME, TOOL_BODY, ArmDynamics, add_arm, make_arm_model
+from hfic_drake.arm import TCP_FRAME, TOOL_BODY, ArmDynamics, make_arm_model
 from hfic_drake.ft_sensor import WristForceTorqueSensor
 from hfic_drake.kinematics import solve_tcp_pose
 from hfic_drake.resources import make_parser

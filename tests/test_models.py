@@ -10,23 +10,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.geometry import HalfSpace, Role, TriangleSurfaceMesh, VolumeMesh
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (
-    AddMultibodyPlantSceneGraph,
-    ContactModel,
-)
+from pydrake.geometry import HalfSpace, TriangleSurfaceMesh, VolumeMesh
+from pydrake.math import RigidTransform
 from pydrake.multibody.tree import ModelInstanceIndex, RevoluteJoint
-from pydrake.systems.framework import DiagramBuilder
 
-from hfic_drake.resources import make_parser
+from conftest import TABLE_URL, TCP_OFFSET, TOOL_URL, new_plant, pad_insets
 
 ARM_URL = "package://hfic_drake/kuka_lwr4plus.sdf"
-TOOL_URL = "package://hfic_drake/polishing_tool.sdf"
 # The resolutions chosen by benchmarks/mesh_convergence.py --write.
 MESH_STUDY = json.loads(
     (Path(__file__).parent.parent / "benchmarks" / "mesh_convergence.json").read_text())
-TABLE_URL = "package://hfic_drake/table.sdf"
 CYLINDER_URL = "package://hfic_drake/cylinder.sdf"
 
 # MODEL_FACTS "Limits" table (CentroEPiaggio lwr_description), degrees / deg/s / Nm.
@@ -51,20 +44,11 @@ AXES = {
 # MODEL_FACTS link masses (kuka-isir CAD), base first.
 LINK_MASSES = [1.2103, 2.3034, 2.3034, 2.3034, 2.3034, 1.6006, 1.4930, 0.1087]
 FLANGE_Z = 1.1785
-TCP_OFFSET = 0.105
-
-
-def _new_plant():
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    parser = make_parser(plant, scene_graph)
-    parser.SetStrictParsing()  # Any parser warning becomes an error.
-    return builder, plant, scene_graph, parser
 
 
 class ArmWithTool:
     def __init__(self):
-        builder, plant, scene_graph, parser = _new_plant()
+        builder, plant, scene_graph, parser = new_plant()
         (self.arm,) = parser.AddModels(url=ARM_URL)
         (self.tool,) = parser.AddModels(url=TOOL_URL)
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("lwr_link_0", self.arm))
@@ -243,7 +227,7 @@ def test_pad_is_compliant(arm_tool):
 
 
 def _work_piece(url, link):
-    builder, plant, scene_graph, parser = _new_plant()
+    builder, plant, scene_graph, parser = new_plant()
     (model,) = parser.AddModels(url=url)
     body = plant.GetBodyByName(link, model)
     plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform())
@@ -296,48 +280,13 @@ def test_cylinder_surface():
 def test_all_models_load_without_warnings(caplog):
     """Strict parsing turns any parser warning into an error; also no logged warnings."""
     with caplog.at_level(logging.WARNING):
-        builder, plant, scene_graph, parser = _new_plant()
+        builder, plant, scene_graph, parser = new_plant()
         for url in (ARM_URL, TOOL_URL, TABLE_URL, CYLINDER_URL):
             parser.AddModels(url=url)
         plant.Finalize()
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
     names = {plant.GetModelInstanceName(ModelInstanceIndex(i)) for i in range(plant.num_model_instances())}
     assert {"kuka_lwr4plus", "polishing_tool", "table", "cylinder"} <= names
-
-
-def pad_depth_for_force(force, E=3.0e6, R=0.025):
-    """Inverse of Drake's linear sphere field on a rigid half-space,
-    F = pi E (d^2 - 2 d^3 / (3 R)), by Newton iteration."""
-    d = np.sqrt(force / (np.pi * E))
-    for _ in range(20):
-        f = np.pi * E * (d**2 - 2 * d**3 / (3 * R)) - force
-        d -= f / (np.pi * E * (2 * d - 2 * d**2 / R))
-    return d
-
-
-def pad_insets(depths=(0.8e-3, 1.2e-3, 1.6e-3)):
-    """The pad pressed to each depth into the table (static, tool pointing down): returns
-    d - d_law(F) for each, the constant by which the mesh sits inside the sphere."""
-    builder, plant, scene_graph, parser = _new_plant()
-    (tool,) = parser.AddModels(url=TOOL_URL)
-    (table,) = parser.AddModels(url=TABLE_URL)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table_top", table))
-    plant.set_contact_model(ContactModel.kHydroelasticWithFallback)
-    plant.Finalize()
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyContextFromRoot(context)
-    insets = []
-    for d in depths:
-        # Tool pointing down (+z of tool_body along world -z), tip at z = -d.
-        X_WT = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0, 0, TCP_OFFSET - d])
-        plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("tool_body", tool), X_WT)
-        results = plant.get_contact_results_output_port().Eval(plant_context)
-        assert results.num_hydroelastic_contacts() == 1
-        assert results.num_point_pair_contacts() == 0
-        force = abs(results.hydroelastic_contact_info(0).F_Ac_W().translational()[2])
-        insets.append(d - pad_depth_for_force(force))
-    return insets
 
 
 def test_pad_force_follows_the_sphere_law():
@@ -356,7 +305,7 @@ def test_pad_force_follows_the_sphere_law():
 def test_tools_mass_centre_and_tcp_match_their_specification(url, mass, tcp_z, com_z):
     """The sensitivity study's long heavy tool and the default tool: total mass, centre of
     mass on the axis, TCP at the pad tip (pad centre + radius), a physical inertia."""
-    builder, plant, scene_graph, parser = _new_plant()
+    builder, plant, scene_graph, parser = new_plant()
     (tool,) = parser.AddModels(url=url)
     plant.Finalize()
     body = plant.GetBodyByName("tool_body", tool)
@@ -375,7 +324,7 @@ def test_tools_mass_centre_and_tcp_match_their_specification(url, mass, tcp_z, c
 def test_small_cylinder_is_the_cylinder_at_half_the_radius():
     radii = {}
     for url in (CYLINDER_URL, "package://hfic_drake/cylinder_small.sdf"):
-        builder, plant, scene_graph, parser = _new_plant()
+        builder, plant, scene_graph, parser = new_plant()
         (model,) = parser.AddModels(url=url)
         plant.Finalize()
         (body,) = [plant.get_body(b) for b in plant.GetBodyIndices(model)]

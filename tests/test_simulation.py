@@ -5,12 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from hfic_drake.builder import build_diagram
+from conftest import pad_depth_for_force, pad_insets
 from hfic_drake.cli import main
 from hfic_drake.resources import diagrams_dir
 from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import SimulationResult, run_station, simulate
-from test_models import pad_depth_for_force, pad_insets
+from hfic_drake.simulation import SimulationResult, simulate
 
 
 def test_gravity_compensation_holds_still():
