@@ -278,22 +278,22 @@ def make_plan(scenario: sc.Scenario, surface: SurfaceGeometry) -> Plan:
 
 
 @dc.dataclass
-class Sources:
+class SourcePorts:
     motion: OutputPort  # desired_motion (24)
     force: OutputPort  # desired_force (1)
 
 
-def add_sources(builder: DiagramBuilder, plan: Plan) -> Sources:
+def add_sources(builder: DiagramBuilder, plan: Plan) -> SourcePorts:
     """The desired TCP motion and the desired contact force, as functions of time."""
     motion = builder.AddNamedSystem("desired_motion_source",
                                     DesiredMotionSource(plan.trajectory))
     force = builder.AddNamedSystem("desired_force_source",
                                    DesiredForceSource(plan.force_profile))
-    return Sources(motion=motion.get_output_port(), force=force.get_output_port())
+    return SourcePorts(motion=motion.get_output_port(), force=force.get_output_port())
 
 
 @dc.dataclass
-class Sensing:
+class SensingPorts:
     state: OutputPort  # the plant's true arm state [q; qdot]
     measured_state: OutputPort  # what the controllers read (sampled and held, with noise)
     contact_wrench: OutputPort  # the true wrench on the tool at the TCP (6)
@@ -301,7 +301,7 @@ class Sensing:
 
 
 def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
-                settings: ImpedanceSettings) -> Sensing:
+                settings: ImpedanceSettings) -> SensingPorts:
     """The true contact wrench, the joint state sensor and the controllers' shared model."""
     plant, handles = scene.plant, scene.arm
     tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
@@ -329,12 +329,12 @@ def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, pl
         max_condition=scenario.max_jbar_condition,
         stop_on_singularity=scenario.stop_on_singularity))
     builder.Connect(measured_state, robot_model.GetInputPort("estimated_state"))
-    return Sensing(state=state, measured_state=measured_state,
+    return SensingPorts(state=state, measured_state=measured_state,
                    contact_wrench=contact.get_output_port(), robot_model=robot_model)
 
 
 @dc.dataclass
-class Control:
+class ControlPorts:
     controller: object  # the scenario's controller system
     controllers: list  # every controller system (they all read the measured wrench)
     command: OutputPort  # the commanded torque, before the torque limits
@@ -342,7 +342,8 @@ class Control:
 
 
 def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
-                    settings: ImpedanceSettings, sources: Sources, sensing: Sensing) -> Control:
+                    settings: ImpedanceSettings, sources: SourcePorts,
+                    sensing: SensingPorts) -> ControlPorts:
     """The scenario's controller; a force controller gets its force loop, and with an
     approach the approach's impedance controller and the activation blending."""
     period = 1.0 / scenario.controller_rate
@@ -362,7 +363,7 @@ def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
     controller = add_controller("controller", c)
     command = controller.GetOutputPort("actuation")
     if not isinstance(c, sc.FORCE_CONTROLLERS):
-        return Control(controller=controller, controllers=controllers, command=command,
+        return ControlPorts(controller=controller, controllers=controllers, command=command,
                        activation=None)
     select = np.zeros((1, NUM_JOINTS))
     select[0, 0] = 1.0  # F_Phi^ext, the first of (F_Phi, F_x, F_v)^ext
@@ -403,18 +404,18 @@ def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
         command = blender.GetOutputPort("actuation")
         activation = blender.GetOutputPort("activation")
     builder.Connect(activation, integrator)
-    return Control(controller=controller, controllers=controllers, command=command,
+    return ControlPorts(controller=controller, controllers=controllers, command=command,
                    activation=activation)
 
 
 @dc.dataclass
-class Actuation:
+class ActuationPorts:
     limited: OutputPort  # the commanded torque after the torque limits
     applied: OutputPort  # the plant's joint torque (the torque loop's link torque)
 
 
 def add_actuation(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
-                  command: OutputPort, limits: dict) -> Actuation:
+                  command: OutputPort, limits: dict) -> ActuationPorts:
     """Torque limits, then the torque loop (ideal, or the 3 kHz flexible joints), into the
     plant."""
     saturation = builder.AddNamedSystem("torque_limits",
@@ -430,11 +431,11 @@ def add_actuation(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, 
                         loop.GetInputPort("link_state"))
         applied = loop.GetOutputPort("link_torque")
     builder.Connect(applied, scene.plant.get_actuation_input_port(scene.arm.arm))
-    return Actuation(limited=saturation.get_output_port(), applied=applied)
+    return ActuationPorts(limited=saturation.get_output_port(), applied=applied)
 
 
 def add_force_source(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene,
-                     sensing: Sensing, actuation: Actuation, g0) -> OutputPort:
+                     sensing: SensingPorts, actuation: ActuationPorts, g0) -> OutputPort:
     """The wrench the controllers see (`sensing.force_source`): the momentum observer, the
     wrist force-torque sensor, or the true contact wrench."""
     source = scenario.sensing.force_source
