@@ -36,7 +36,7 @@ class ContactWrenchSensor(LeafSystem):
             "contact_results", AbstractValue.Make(ContactResults()))
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareVectorOutputPort("wrench", BasicVector(6), self._calc)
+        self.DeclareVectorOutputPort("wrench", BasicVector(6), self._calc, prerequisites_of_calc={self.input_port_ticket(self._contact.get_index()), self.input_port_ticket(self._poses.get_index())})
 
     def _calc(self, context, output):
         results = self._contact.Eval(context)

@@ -1,0 +1,159 @@
+"""The optimized model evaluation, task space, laws and controller systems give what the code
+before the speed work gave (tests/frozen_laws.py, computed here from the frozen functions):
+to 1e-9 at random states on every surface, near a singularity too."""
+
+import numpy as np
+import pytest
+
+import frozen_laws as frozen
+from conftest import random_configuration
+from hfic_drake import control_laws as law
+from hfic_drake.control_laws import DesiredMotion
+from hfic_drake.controllers import (CartesianImpedanceController, ConventionalController,
+                                    ForceLoopGains, HybridForceImpedanceController)
+from hfic_drake.task_space import compute_task_space, external_task_forces
+from test_controllers import PERIOD, settings
+from test_robot_model import EVERY_SURFACE, ExactModel
+from test_task_space import NULLSPACE_JOINT
+
+TOLERANCE = 1e-9
+# Joint 4 (0-based 3) stretched out: cond(J_bar) ~ 1.4e4, so both damped inverses act.
+NEAR_SINGULAR = np.deg2rad([0.0, 30.0, 0.0, 0.05, 0.0, 60.0, 0.0])
+
+
+def assert_close(actual, expected, what):
+    error = np.abs(np.asarray(actual, dtype=float) - np.asarray(expected, dtype=float)).max()
+    assert error <= TOLERANCE, f"{what}: |optimized - frozen| = {error:.3g}"
+
+
+def states(rng, count=6):
+    """Random states up to 2 rad/s per joint, a state at rest and a near-singular one."""
+    for _ in range(count):
+        yield random_configuration(rng), rng.uniform(-2.0, 2.0, 7)
+    yield random_configuration(rng), np.zeros(7)
+    yield NEAR_SINGULAR, rng.uniform(-1.0, 1.0, 7)
+
+
+def random_inputs(rng, terms):
+    desired = DesiredMotion(p=terms.p + rng.normal(size=3) * 0.01,
+                            R=terms.R @ small_rotation(rng), v=rng.normal(size=3) * 0.3,
+                            w=rng.normal(size=3) * 0.5, a=rng.normal(size=3),
+                            alpha=rng.normal(size=3))
+    wrench = np.concatenate([rng.normal(size=3) * 0.2, rng.normal(size=3) * 3.0 + [0, 0, 9]])
+    return desired, wrench
+
+
+def small_rotation(rng):
+    """A small random rotation (the orientation error of the desired pose)."""
+    e = rng.normal(size=3) * 0.05
+    K = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+    return np.eye(3) + K + 0.5 * K @ K + (K @ K @ K) / 6.0
+
+
+@pytest.mark.parametrize("name", EVERY_SURFACE)
+def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
+    surface = EVERY_SURFACE[name]
+    context = dynamics.create_context()
+    exact = ExactModel(dynamics)
+    s = settings()
+    for q, qdot in states(rng):
+        terms = dynamics.evaluate(context, q, qdot)
+        old = frozen.evaluate(dynamics, dynamics.create_context(), q, qdot)
+        for field in ("M", "Mdot", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
+            assert_close(getattr(terms, field), getattr(old, field), field)
+        ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
+        ts_old = frozen.compute_task_space(old, surface, NULLSPACE_JOINT)
+        for field in ("S", "W", "Wdot", "phi", "J_bar", "J_bar_dot", "J_bar_inv",
+                      "J_bar_inv_dot", "condition", "M_inv", "M_bar", "Lambda_y", "Lambda_Phi"):
+            assert_close(getattr(ts, field), getattr(ts_old, field), field)
+
+        desired, wrench = random_inputs(rng, terms)
+        F_ext = external_task_forces(ts, terms.J.T @ wrench)
+        F_ext_old = frozen.external_task_forces(ts_old, old.J.T @ wrench)
+        assert_close(F_ext, F_ext_old, "external task forces")
+        _, C = exact.terms(q, qdot)  # the frozen law on the exact C w, the new on bias terms
+        context_q = dynamics.create_context()
+        dynamics.plant.SetPositions(context_q, q)
+
+        def coriolis(w):
+            return dynamics.coriolis_product(context_q, qdot, w)
+
+        for velocity, external in [(True, True), (False, True), (True, False)]:
+            tau, F = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s, coriolis,
+                                       velocity, external)
+            tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old, 0.3, s,
+                                                  lambda w: C @ w, velocity, external)
+            assert_close(tau, tau_old, f"hybrid torque {velocity, external}")
+            assert_close(F, F_old, f"hybrid F_ctrl {velocity, external}")
+        assert_close(law.predicted_constraint_force(terms, ts, tau, F_ext),
+                     frozen.predicted_constraint_force(old, ts_old, tau, F_ext_old),
+                     "predicted constraint force")
+        # The impedance controller (stiff normal), and the conventional one's forms (no
+        # normal spring, its damping designed for 0 or for a stiffness).
+        for k_normal, F_normal, k_design in [(1000.0, 0.0, 1000.0), (0.0, 7.0, 0.0),
+                                             (0.0, 7.0, 1500.0)]:
+            tau, F = law.impedance_torque(terms, ts, desired, k_normal, F_normal, s, k_design)
+            tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, k_normal, F_normal, s,
+                                                     k_design)
+            assert_close(tau, tau_old, f"impedance torque {k_normal, k_design}")
+            assert_close(F, F_old, f"impedance F_ctrl {k_normal, k_design}")
+
+
+@pytest.mark.parametrize("name", EVERY_SURFACE)
+def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
+    """Each controller's update (ports, its own evaluation of F_ext, the diagnostics) on the
+    inputs a RobotModel gives, against the frozen laws on the frozen task space."""
+    from hfic_drake.robot_model import RobotModel
+
+    surface = EVERY_SURFACE[name]
+    model = RobotModel(dynamics, surface, NULLSPACE_JOINT)
+    model_context = model.CreateDefaultContext()
+    s = settings()
+    loop = ForceLoopGains(kp=0.5, ki=20.0, kd=0.01, derivative_cutoff_hz=50.0,
+                          integral_limit=5.0, contact_threshold=1.0)
+    systems = {"hybrid": HybridForceImpedanceController(dynamics, s, PERIOD),
+               "impedance": CartesianImpedanceController(s, PERIOD, 800.0),
+               "conventional": ConventionalController(s, PERIOD, loop, 1500.0)}
+    exact = ExactModel(dynamics)
+    for q, qdot in states(rng, count=3):
+        model.get_input_port().FixValue(model_context, np.concatenate([q, qdot]))
+        terms = model.GetOutputPort("robot_terms").Eval(model_context)
+        ts = model.GetOutputPort("task_space").Eval(model_context)
+        old = frozen.evaluate(dynamics, dynamics.create_context(), q, qdot)
+        ts_old = frozen.compute_task_space(old, surface, NULLSPACE_JOINT)
+        desired, wrench = random_inputs(rng, terms)
+        F_ext_old = frozen.external_task_forces(ts_old, old.J.T @ wrench)
+        _, C = exact.terms(q, qdot)
+        for kind, system in systems.items():
+            context = system.CreateDefaultContext()
+            system.GetInputPort("robot_terms").FixValue(context, terms)
+            system.GetInputPort("task_space").FixValue(context, ts)
+            system.GetInputPort("desired_motion").FixValue(context, desired.to_vector())
+            system.GetInputPort("desired_force").FixValue(context, [10.0])
+            system.GetInputPort("measured_wrench").FixValue(context, wrench)
+            if kind == "hybrid":
+                system.GetInputPort("force_feedback").FixValue(context, [0.4])
+                tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old,
+                                                      0.4, s, lambda w: C @ w)
+            elif kind == "impedance":
+                tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, 800.0, 0.0, s,
+                                                         800.0)
+            else:
+                system.GetInputPort("activation").FixValue(context, [1.0])
+                F_err = F_ext_old[0] - 10.0
+                filtered = system._alpha * F_err  # from the zero initial filter state
+                integral = F_err * PERIOD if F_ext_old[0] >= loop.contact_threshold else 0.0
+                F_normal = (10.0 - loop.kp * F_err - loop.kd * filtered / PERIOD
+                            - loop.ki * integral)
+                tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, 0.0, F_normal, s,
+                                                         1500.0)
+            update = system.EvalUniquePeriodicDiscreteUpdate(context)
+            assert_close(update.get_vector(0).get_value(), tau_old, f"{kind} torque")
+            condition, F_Phi, predicted, phi = update.get_vector(1).get_value()
+            assert_close([condition, F_Phi, phi], [ts_old.condition, F_old[0], ts_old.phi],
+                         f"{kind} diagnostics")
+            assert_close(predicted, frozen.predicted_constraint_force(old, ts_old, tau_old,
+                                                                      F_ext_old),
+                         f"{kind} predicted force")
+            assert_close(system.GetOutputPort("external_task_force").Eval(context), F_ext_old,
+                         f"{kind} external task force")
