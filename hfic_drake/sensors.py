@@ -36,7 +36,12 @@ class ContactWrenchSensor(LeafSystem):
             "contact_results", AbstractValue.Make(ContactResults()))
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareVectorOutputPort("wrench", BasicVector(6), self._calc, prerequisites_of_calc={self.input_port_ticket(self._contact.get_index()), self.input_port_ticket(self._poses.get_index())})
+        # A function of the inputs only: with the default (every source, time included) it
+        # was recomputed after every time step and again after the plant's step.
+        self.DeclareVectorOutputPort(
+            "wrench", BasicVector(6), self._calc,
+            prerequisites_of_calc={self.input_port_ticket(self._contact.get_index()),
+                                   self.input_port_ticket(self._poses.get_index())})
 
     def _calc(self, context, output):
         results = self._contact.Eval(context)

@@ -44,6 +44,11 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[0] * b[1] - a[1] * b[0]])
 
 
+def _columns(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The 3x3 matrix [a, b, c] of three column vectors (np.column_stack costs ~5 us)."""
+    return np.array([a, b, c]).T
+
+
 def _vector3(value, name: str) -> np.ndarray:
     """A float64 copy of a 3-vector; the copy is what makes stored parameters immune to callers."""
     vector = np.array(value, dtype=np.float64)
@@ -93,6 +98,11 @@ class Surface(abc.ABC):
     def frame_rate(self, p_W, pdot_W) -> np.ndarray:
         """(3, 3) exact d/dt frame(p(t)) at p(t) = p_W for the velocity pdot_W = dp/dt."""
 
+    def local_frame(self, p_W, pdot_W) -> tuple[float, np.ndarray, np.ndarray]:
+        """(phi, frame, frame_rate) at p_W moving at pdot_W: what the controllers need at
+        every tick, from one evaluation of the closest point where a surface has one."""
+        return self.phi(p_W), self.frame(p_W), self.frame_rate(p_W, pdot_W)
+
     @abc.abstractmethod
     def coordinates(self, p_W) -> np.ndarray:
         """(3,) surface coordinates (u, v, phi) of p_W; (u, v) are those of the closest point."""
@@ -141,6 +151,9 @@ class Plane(Surface):
         _vector3(pdot_W, "pdot_W")
         return np.zeros((3, 3))
 
+    def local_frame(self, p_W, pdot_W) -> tuple[float, np.ndarray, np.ndarray]:
+        return self.phi(p_W), self._R, np.zeros((3, 3))
+
     def coordinates(self, p_W) -> np.ndarray:
         return self._R.T @ (_vector3(p_W, "p_W") - self._origin)
 
@@ -151,7 +164,8 @@ class Plane(Surface):
 class _RadialSurface(Surface):
     """A surface at constant distance `_radius` from a centre set (a line, a point):
     phi = rho - r, grad phi = n, Hess phi = (P - n n^T) / rho with P the projector onto the
-    directions in which rho varies. Subclasses provide `_radial(p) -> (., n, rho)` and P."""
+    directions in which rho varies. Subclasses provide `_radial(p) -> (., n, rho)`, P, and
+    the frame and its rate from n: `_frame(n)`, `_frame_rate(n, rho, pdot)`."""
 
     _radius: float
     _tangent_projector: np.ndarray
@@ -167,6 +181,19 @@ class _RadialSurface(Surface):
     def hessian(self, p_W) -> np.ndarray:
         _, n, rho = self._radial(p_W)
         return (self._tangent_projector - np.outer(n, n)) / rho
+
+    def frame(self, p_W) -> np.ndarray:
+        _, n, _ = self._radial(p_W)
+        return self._frame(n)
+
+    def frame_rate(self, p_W, pdot_W) -> np.ndarray:
+        _, n, rho = self._radial(p_W)
+        return self._frame_rate(n, rho, _vector3(pdot_W, "pdot_W"))
+
+    def local_frame(self, p_W, pdot_W) -> tuple[float, np.ndarray, np.ndarray]:
+        _, n, rho = self._radial(p_W)
+        return (rho - self._radius, self._frame(n),
+                self._frame_rate(n, rho, _vector3(pdot_W, "pdot_W")))
 
 
 class Cylinder(_RadialSurface):
@@ -214,16 +241,13 @@ class Cylinder(_RadialSurface):
                              "where the normal is undefined")
         return float(self._a @ d), radial / rho, rho
 
-    def frame(self, p_W) -> np.ndarray:
-        _, n, _ = self._radial(p_W)
-        return np.column_stack([self._a, cross(n, self._a), n])
+    def _frame(self, n: np.ndarray) -> np.ndarray:
+        return _columns(self._a, cross(n, self._a), n)
 
-    def frame_rate(self, p_W, pdot_W) -> np.ndarray:
-        _, n, rho = self._radial(p_W)
-        pdot = _vector3(pdot_W, "pdot_W")
+    def _frame_rate(self, n: np.ndarray, rho: float, pdot: np.ndarray) -> np.ndarray:
         # n = grad phi, so ndot = Hess(phi) pdot; the axis a is constant.
         ndot = (self._radial_projector @ pdot - (n @ pdot) * n) / rho
-        return np.column_stack([np.zeros(3), cross(ndot, self._a), ndot])
+        return _columns(np.zeros(3), cross(ndot, self._a), ndot)
 
     def coordinates(self, p_W) -> np.ndarray:
         x, n, rho = self._radial(p_W)
@@ -271,16 +295,13 @@ class Sphere(_RadialSurface):
     def _reference(n: np.ndarray) -> np.ndarray:
         return _WORLD_Z if abs(n[2]) <= _POLE_COS else _WORLD_X
 
-    def frame(self, p_W) -> np.ndarray:
-        _, n, _ = self._radial(p_W)
+    def _frame(self, n: np.ndarray) -> np.ndarray:
         k = self._reference(n)
         t1 = k - (k @ n) * n
         t1 /= np.linalg.norm(t1)
-        return np.column_stack([t1, cross(n, t1), n])
+        return _columns(t1, cross(n, t1), n)
 
-    def frame_rate(self, p_W, pdot_W) -> np.ndarray:
-        _, n, rho = self._radial(p_W)
-        pdot = _vector3(pdot_W, "pdot_W")
+    def _frame_rate(self, n: np.ndarray, rho: float, pdot: np.ndarray) -> np.ndarray:
         ndot = (pdot - (n @ pdot) * n) / rho  # Hess(phi) pdot
         # t1 = w / |w| with w = k - (k.n) n; differentiate w, then the normalisation.
         k = self._reference(n)
@@ -290,7 +311,7 @@ class Sphere(_RadialSurface):
         wdot = -(k @ ndot) * n - (k @ n) * ndot
         t1dot = (wdot - (t1 @ wdot) * t1) / w_norm
         t2dot = cross(ndot, t1) + cross(n, t1dot)
-        return np.column_stack([t1dot, t2dot, ndot])
+        return _columns(t1dot, t2dot, ndot)
 
     def coordinates(self, p_W) -> np.ndarray:
         d, _, rho = self._radial(p_W)

@@ -42,6 +42,8 @@ class TaskSpace:
     M_bar: np.ndarray  # (6, 6) A^T M A, eq. (11); C_bar is applied by `coriolis_x`
     Lambda_y: np.ndarray  # (6, 6) task inertia of the main task y = (Phi, x)
     Lambda_Phi: float  # (J_Phi M^-1 J_Phi^T)^-1, eq. (14)
+    JPhi_Minv: np.ndarray  # (7,) J_Phi M^-1, the factor of (14) and (19)
+    velocity: np.ndarray  # (7,) J_bar qdot = (Phi_dot, x_dot, v)
 
     @property
     def J_Phi(self) -> np.ndarray:
@@ -91,26 +93,24 @@ def task_frame_map(S: np.ndarray) -> np.ndarray:
     """W (6x6) with [Phi_dot; x_dot] = W [omega; v] for a world twist at the TCP.
 
     Rows: Phi_dot = -n.v, then t1.v, t2.v, then S^T omega."""
-    t1, t2, n = S.T
     W = np.zeros((6, 6))
-    W[0, 3:] = -n
-    W[1, 3:] = t1
-    W[2, 3:] = t2
+    W[0, 3:] = -S[:, 2]
+    W[1:3, 3:] = S[:, :2].T
     W[3:, :3] = S.T
     return W
 
 
 def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, float]:
     """J^-1, or a damped least-squares inverse when cond(J) > max_condition, so that the
-    torques stay finite near singularities; returns (inverse, condition number)."""
-    s = np.linalg.svd(J, compute_uv=False)
-    if not np.all(np.isfinite(s)):
+    torques stay finite near singularities; returns (inverse, condition number). Both from
+    one SVD J = U diag(s) V^T: J^-1 = V diag(1 / s) U^T."""
+    U, s, Vt = np.linalg.svd(J)
+    if not np.isfinite(s).all():
         raise FloatingPointError("J_bar contains NaN or inf")
     condition = s[0] / s[-1] if s[-1] > 0 else np.inf
     if condition <= max_condition:
-        return np.linalg.inv(J), condition
+        return (Vt.T / s) @ U.T, condition
     # Damping that lifts the smallest singular value to about s_max / max_condition.
-    U, s, Vt = np.linalg.svd(J)
     lam2 = (s[0] / max_condition) ** 2
     return (Vt.T * (s / (s ** 2 + lam2))) @ U.T, condition
 
@@ -129,26 +129,29 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
     """Builds J_bar (9), A (10) and the terms of (11), (14) at the state of `terms`.
 
     `nullspace_joint` is the 0-based index of the joint q_v that parametrizes the self-motion.
+    (Every numpy call costs ~1-2 us at these sizes, a linalg call ~10 us: products are shared,
+    rows are written in place, and only the row of Lambda_y's rate that J_v needs is formed.)
     """
     J, Jdot, qdot = terms.J, terms.Jdot, terms.qdot
-    p = terms.p
-    pdot = J[3:] @ qdot
-    S = surface.frame(p)
-    S_dot = surface.frame_rate(p, pdot)
+    phi, S, S_dot = surface.local_frame(terms.p, J[3:] @ qdot)
     W = task_frame_map(S)
     W_dot = task_frame_map(S_dot)
 
-    # Main task y = (Phi, x): J_y = W J, Jdot_y = Wdot J + W Jdot. The constraint row is
-    # -grad(phi)^T J_p, and its derivative carries the curvature term pdot^T Hess(phi) J_p
-    # through ndot = Hess(phi) pdot inside Wdot.
-    J_y = W @ J
-    Jdot_y = W_dot @ J + W @ Jdot
+    # Main task y = (Phi, x): J_y = W J, Jdot_y = Wdot J + W Jdot, the first six rows of
+    # J_bar and its rate. The constraint row is -grad(phi)^T J_p, and its derivative carries
+    # the curvature term pdot^T Hess(phi) J_p through ndot = Hess(phi) pdot inside Wdot.
+    J_bar, J_bar_dot = np.empty((7, 7)), np.empty((7, 7))
+    J_y = np.matmul(W, J, out=J_bar[:NUM_TASK])
+    Jdot_y = np.matmul(W_dot, J, out=J_bar_dot[:NUM_TASK])
+    Jdot_y += W @ Jdot
 
     M_inv = np.linalg.inv(terms.M)
+    MJt = M_inv @ J_y.T
     M_inv_dot = -M_inv @ terms.Mdot @ M_inv
-    MJt = M_inv @ J_y.T  # (shared products: every numpy call costs ~1 us at these sizes)
     MJt_dot = M_inv_dot @ J_y.T + M_inv @ Jdot_y.T  # d/dt (M^-1 J_y^T)
     Lambda_y = damped_spd_inverse(J_y @ MJt, max_condition)
+    # (Near a singularity Lambda_y is large and its rate amplifies rounding by its square,
+    # ~1e-9 already at cond(J_bar) ~ 1e3: this order of operations is the reference's.)
     Lambda_y_dot = -Lambda_y @ (Jdot_y @ MJt + J_y @ MJt_dot) @ Lambda_y
 
     # Null space (footnote 5): J_v = J_2 N with the dynamically consistent projector
@@ -156,23 +159,23 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
     v = nullspace_joint
     J_pinv_v = MJt[v] @ Lambda_y  # row v of the dynamically consistent pseudo-inverse of J_y
     J_pinv_dot_v = MJt_dot[v] @ Lambda_y + MJt[v] @ Lambda_y_dot
-    J_v = -(J_pinv_v @ J_y)  # J_2 N with J_2 = e_v^T
+    J_v = np.matmul(-J_pinv_v, J_y, out=J_bar[I_V])  # J_2 N with J_2 = e_v^T, eq. (9)
     J_v[v] += 1.0
-    Jdot_v = -(J_pinv_dot_v @ J_y + J_pinv_v @ Jdot_y)
+    J_bar_dot[I_V] = -(J_pinv_dot_v @ J_y + J_pinv_v @ Jdot_y)
 
-    J_bar = np.vstack([J_y, J_v])  # eq. (9)
-    J_bar_dot = np.vstack([Jdot_y, Jdot_v])
     J_bar_inv, condition = damped_inverse(J_bar, max_condition)  # eq. (10)
     # (Exact for the true inverse; while the damped inverse is active it is approximate.)
     J_bar_inv_dot = -J_bar_inv @ J_bar_dot @ J_bar_inv
 
     A = J_bar_inv[:, 1:]
     M_bar = A.T @ terms.M @ A  # eq. (11)
-    Lambda_Phi = 1.0 / (J_y[0] @ MJt[:, 0])  # eq. (14): (J_Phi M^-1 J_Phi^T)^-1
-    return TaskSpace(S=S, W=W, Wdot=W_dot, phi=surface.phi(p), J_bar=J_bar,
+    JPhi_Minv = MJt[:, I_PHI]  # (M^-1 J_Phi^T)^T = J_Phi M^-1, M symmetric
+    Lambda_Phi = 1.0 / (J_y[I_PHI] @ JPhi_Minv)  # eq. (14): (J_Phi M^-1 J_Phi^T)^-1
+    return TaskSpace(S=S, W=W, Wdot=W_dot, phi=phi, J_bar=J_bar,
                      J_bar_dot=J_bar_dot, J_bar_inv=J_bar_inv, J_bar_inv_dot=J_bar_inv_dot,
                      condition=condition, M_inv=M_inv, M_bar=M_bar,
-                     Lambda_y=Lambda_y, Lambda_Phi=Lambda_Phi)
+                     Lambda_y=Lambda_y, Lambda_Phi=Lambda_Phi, JPhi_Minv=JPhi_Minv,
+                     velocity=J_bar @ qdot)
 
 
 def external_task_forces(ts: TaskSpace, tau_ext: np.ndarray) -> np.ndarray:

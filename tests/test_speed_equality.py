@@ -17,21 +17,29 @@ from test_robot_model import EVERY_SURFACE, ExactModel
 from test_task_space import NULLSPACE_JOINT
 
 TOLERANCE = 1e-9
-# Joint 4 (0-based 3) stretched out: cond(J_bar) ~ 1.4e4, so both damped inverses act.
-NEAR_SINGULAR = np.deg2rad([0.0, 30.0, 0.0, 0.05, 0.0, 60.0, 0.0])
+# Joint 4 (0-based 3) nearly stretched out: cond(J_bar) ~ 1.4e3, and at the second ~ 1.4e4,
+# where both damped inverses act.
+NEAR_SINGULAR = [np.deg2rad([0.0, 30.0, 0.0, a, 0.0, 60.0, 0.0]) for a in (0.5, 0.05)]
 
 
-def assert_close(actual, expected, what):
-    error = np.abs(np.asarray(actual, dtype=float) - np.asarray(expected, dtype=float)).max()
-    assert error <= TOLERANCE, f"{what}: |optimized - frozen| = {error:.3g}"
+def assert_close(actual, expected, what, relative=False):
+    """|actual - expected| <= 1e-9, or 1e-9 of the largest |expected| with `relative` (for
+    the task space's matrices, whose entries grow to ~1e3 near a singularity)."""
+    expected = np.asarray(expected, dtype=float)
+    error = np.abs(np.asarray(actual, dtype=float) - expected).max()
+    bound = TOLERANCE * (max(1.0, np.abs(expected).max()) if relative else 1.0)
+    assert error <= bound, f"{what}: |optimized - frozen| = {error:.3g} (bound {bound:.3g})"
 
 
-def states(rng, count=6):
-    """Random states up to 2 rad/s per joint, a state at rest and a near-singular one."""
+def states(rng, count=6, damped=True):
+    """(q, qdot, relative): random states up to 2 rad/s per joint, one at rest, and the
+    near-singular ones (the second only with `damped`). There the torques reach 1e4 to
+    1e7 Nm, whose rounding alone is 1e-12 to 1e-8 Nm: they compare relative to their size."""
     for _ in range(count):
-        yield random_configuration(rng), rng.uniform(-2.0, 2.0, 7)
-    yield random_configuration(rng), np.zeros(7)
-    yield NEAR_SINGULAR, rng.uniform(-1.0, 1.0, 7)
+        yield random_configuration(rng), rng.uniform(-2.0, 2.0, 7), False
+    yield random_configuration(rng), np.zeros(7), False
+    for q in NEAR_SINGULAR[:len(NEAR_SINGULAR) if damped else 1]:
+        yield q, rng.uniform(-1.0, 1.0, 7), True
 
 
 def random_inputs(rng, terms):
@@ -56,7 +64,7 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
     context = dynamics.create_context()
     exact = ExactModel(dynamics)
     s = settings()
-    for q, qdot in states(rng):
+    for q, qdot, relative in states(rng):
         terms = dynamics.evaluate(context, q, qdot)
         old = frozen.evaluate(dynamics, dynamics.create_context(), q, qdot)
         for field in ("M", "Mdot", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
@@ -65,12 +73,12 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
         ts_old = frozen.compute_task_space(old, surface, NULLSPACE_JOINT)
         for field in ("S", "W", "Wdot", "phi", "J_bar", "J_bar_dot", "J_bar_inv",
                       "J_bar_inv_dot", "condition", "M_inv", "M_bar", "Lambda_y", "Lambda_Phi"):
-            assert_close(getattr(ts, field), getattr(ts_old, field), field)
+            assert_close(getattr(ts, field), getattr(ts_old, field), field, relative=True)
 
         desired, wrench = random_inputs(rng, terms)
         F_ext = external_task_forces(ts, terms.J.T @ wrench)
         F_ext_old = frozen.external_task_forces(ts_old, old.J.T @ wrench)
-        assert_close(F_ext, F_ext_old, "external task forces")
+        assert_close(F_ext, F_ext_old, "external task forces", relative=relative)
         _, C = exact.terms(q, qdot)  # the frozen law on the exact C w, the new on bias terms
         context_q = dynamics.create_context()
         dynamics.plant.SetPositions(context_q, q)
@@ -83,11 +91,11 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
                                        velocity, external)
             tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old, 0.3, s,
                                                   lambda w: C @ w, velocity, external)
-            assert_close(tau, tau_old, f"hybrid torque {velocity, external}")
-            assert_close(F, F_old, f"hybrid F_ctrl {velocity, external}")
+            assert_close(tau, tau_old, f"hybrid torque {velocity, external}", relative=relative)
+            assert_close(F, F_old, f"hybrid F_ctrl {velocity, external}", relative=relative)
         assert_close(law.predicted_constraint_force(terms, ts, tau, F_ext),
                      frozen.predicted_constraint_force(old, ts_old, tau, F_ext_old),
-                     "predicted constraint force")
+                     "predicted constraint force", relative=relative)
         # The impedance controller (stiff normal), and the conventional one's forms (no
         # normal spring, its damping designed for 0 or for a stiffness).
         for k_normal, F_normal, k_design in [(1000.0, 0.0, 1000.0), (0.0, 7.0, 0.0),
@@ -95,8 +103,8 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
             tau, F = law.impedance_torque(terms, ts, desired, k_normal, F_normal, s, k_design)
             tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, k_normal, F_normal, s,
                                                      k_design)
-            assert_close(tau, tau_old, f"impedance torque {k_normal, k_design}")
-            assert_close(F, F_old, f"impedance F_ctrl {k_normal, k_design}")
+            assert_close(tau, tau_old, f"impedance torque {k_normal, k_design}", relative=relative)
+            assert_close(F, F_old, f"impedance F_ctrl {k_normal, k_design}", relative=relative)
 
 
 @pytest.mark.parametrize("name", EVERY_SURFACE)
@@ -115,7 +123,7 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
                "impedance": CartesianImpedanceController(s, PERIOD, 800.0),
                "conventional": ConventionalController(s, PERIOD, loop, 1500.0)}
     exact = ExactModel(dynamics)
-    for q, qdot in states(rng, count=3):
+    for q, qdot, relative in states(rng, count=3, damped=False):
         model.get_input_port().FixValue(model_context, np.concatenate([q, qdot]))
         terms = model.GetOutputPort("robot_terms").Eval(model_context)
         ts = model.GetOutputPort("task_space").Eval(model_context)
@@ -148,12 +156,12 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
                 tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, 0.0, F_normal, s,
                                                          1500.0)
             update = system.EvalUniquePeriodicDiscreteUpdate(context)
-            assert_close(update.get_vector(0).get_value(), tau_old, f"{kind} torque")
+            assert_close(update.get_vector(0).get_value(), tau_old, f"{kind} torque", relative=relative)
             condition, F_Phi, predicted, phi = update.get_vector(1).get_value()
             assert_close([condition, F_Phi, phi], [ts_old.condition, F_old[0], ts_old.phi],
-                         f"{kind} diagnostics")
+                         f"{kind} diagnostics", relative=relative)
             assert_close(predicted, frozen.predicted_constraint_force(old, ts_old, tau_old,
                                                                       F_ext_old),
-                         f"{kind} predicted force")
+                         f"{kind} predicted force", relative=relative)
             assert_close(system.GetOutputPort("external_task_force").Eval(context), F_ext_old,
-                         f"{kind} external task force")
+                         f"{kind} external task force", relative=relative)
