@@ -115,12 +115,16 @@ class RobotTerms:
 # truncation (~ delta^4 |d^5 M| / 30) and rounding (~ eps / delta) both stay near 1e-11 for
 # joint speeds up to 4 rad/s (tests/test_robot_model.py checks 1e-9 against autodiff).
 _FD_DISPLACEMENT = 3e-4
+_ORIGIN = np.zeros(3)  # the TCP in its own frame
 
 
-def _rate_along(f, h: float):
-    """df/dt from f(s) = quantity at q + s qdot: the fourth-order central difference
-    (8 (f(h) - f(-h)) - (f(2h) - f(-2h))) / (12 h)."""
-    return (8.0 * (f(h) - f(-h)) - (f(2.0 * h) - f(-2.0 * h))) / (12.0 * h)
+_STENCIL = (1.0, -1.0, 2.0, -2.0)  # the displacements of `_rate_along`, in steps h
+
+
+def _rate_along(f_h, f_minus_h, f_2h, f_minus_2h, h: float):
+    """df/dt from f(s) = quantity at q + s qdot, given at s = h, -h, 2h, -2h: the
+    fourth-order central difference (8 (f(h) - f(-h)) - (f(2h) - f(-2h))) / (12 h)."""
+    return (8.0 * (f_h - f_minus_h) - (f_2h - f_minus_2h)) / (12.0 * h)
 
 
 class ArmDynamics:
@@ -150,7 +154,7 @@ class ArmDynamics:
 
     def tcp_jacobian(self, context) -> np.ndarray:
         return self.plant.CalcJacobianSpatialVelocity(
-            context, JacobianWrtVariable.kV, self._tcp, np.zeros(3), self._world, self._world)
+            context, JacobianWrtVariable.kV, self._tcp, _ORIGIN, self._world, self._world)
 
     def coriolis_product(self, context, qdot, w) -> np.ndarray:
         """C(q, qdot) w at the positions of `context`, from two bias terms: the bias
@@ -176,11 +180,14 @@ class ArmDynamics:
         speed = np.abs(qdot).max()
         Mdot, Jdot = np.zeros((NUM_JOINTS, NUM_JOINTS)), np.zeros((6, NUM_JOINTS))
         if speed > 0.0:
-            def mass_and_jacobian(s):
-                plant.SetPositions(context, q + s * qdot)
-                return np.hstack([plant.CalcMassMatrix(context), self.tcp_jacobian(context).T])
-            rates = _rate_along(mass_and_jacobian, _FD_DISPLACEMENT / speed)
-            Mdot, Jdot = rates[:, :NUM_JOINTS], rates[:, NUM_JOINTS:].T
+            h = _FD_DISPLACEMENT / speed
+            M_samples, J_samples = [], []
+            for step in _STENCIL:
+                plant.SetPositions(context, q + (step * h) * qdot)
+                M_samples.append(plant.CalcMassMatrix(context))
+                J_samples.append(self.tcp_jacobian(context))
+            Mdot = _rate_along(*M_samples, h)
+            Jdot = _rate_along(*J_samples, h)
         plant.SetPositions(context, q)
         plant.SetVelocities(context, qdot)
         X = self.tcp_pose(context)

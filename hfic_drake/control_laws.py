@@ -76,7 +76,7 @@ def task_errors(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion) -> Tas
     # d/dt (W V_des) at the actual surface frame, so that perfect tracking gives x_err = 0.
     yddot_des = ts.Wdot @ twist_des + ts.W @ accel_des
     # (To first order in the error: the rotation of the surface frame, Wdot e, is left out.)
-    ydot = ts.J_y @ terms.qdot
+    ydot = ts.velocity[:NUM_TASK]  # J_y qdot
     return TaskErrors(y_err=ts.W @ e_world, ydot_err=ydot - ydot_des, ydot_des=ydot_des,
                       yddot_des=yddot_des)
 
@@ -87,7 +87,16 @@ _EIGENVALUE_FLOOR = 1e-15  # relative to the largest eigenvalue of Lambda
 def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     """Damping D for the damping ratio `zeta` in every mode of (Lambda, K): the double
     diagonalization Q^T Lambda Q = I, Q^T K Q = diag(omega^2), D = Q^-T diag(2 zeta omega) Q^-1
-    (the seed's footnote 6 and [25]). Modes with zero stiffness get zero damping."""
+    (the seed's footnote 6 and [25]). Modes with zero stiffness get zero damping.
+
+    For a diagonal K > 0 (the laws' K_x) the same D is D = 2 zeta S (S^-1 Lambda S^-1)^(1/2) S
+    with S = K^(1/2): one eigendecomposition instead of two (each costs ~15 us)."""
+    k = np.diagonal(K)
+    if k.min() > 0.0 and np.count_nonzero(K) == len(k):
+        s = np.sqrt(k)
+        mu, V = np.linalg.eigh(Lambda / np.outer(s, s))
+        SV = V * s[:, np.newaxis]
+        return (SV * (2.0 * zeta * np.sqrt(np.maximum(mu, 0.0)))) @ SV.T
     w, V = np.linalg.eigh(0.5 * (Lambda + Lambda.T))  # Lambda = L L^T
     # Lambda is positive definite; near a singularity round-off can make its smallest
     # eigenvalue slightly negative (cond ~ 1e17), which would turn D into NaN.
@@ -142,12 +151,9 @@ def predicted_constraint_force(terms: RobotTerms, ts: TaskSpace, tau: np.ndarray
                                F_ext: np.ndarray) -> float:
     """Eq. (14): the constraint force F_Phi^ext of a rigid contact under the torque tau, with
     the external forces F_ext = (., F_x^ext, F_v^ext) in the free directions."""
-    J_Phi, Lam = ts.J_Phi, ts.Lambda_Phi
-    free = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T @ F_ext[I_V:I_V + 1]
-    value = (Lam * J_Phi @ ts.M_inv @ (tau - terms.g - terms.C_qdot)
-             + Lam * ts.Jdot_Phi @ terms.qdot
-             - Lam * J_Phi @ ts.M_inv @ free)
-    return value.item()
+    free = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v[0] * F_ext[I_V]
+    return ts.Lambda_Phi * (ts.JPhi_Minv @ (tau - terms.g - terms.C_qdot - free)
+                            + ts.Jdot_Phi[0] @ terms.qdot)
 
 
 def hybrid_constraint_force(terms: RobotTerms, ts: TaskSpace, F_des: float, F_x: np.ndarray,
@@ -157,14 +163,12 @@ def hybrid_constraint_force(terms: RobotTerms, ts: TaskSpace, F_des: float, F_x:
 
     `velocity_coupling=False` sets qdot = 0 in the last term (the seed's ablation of
     Simulation 1); `external_force_coupling=False` drops the third term."""
-    J_Phi, Lam, M_inv = ts.J_Phi, ts.Lambda_Phi, ts.M_inv
-    coupling_ctrl = ts.J_x.T @ F_x + ts.J_v.T[:, 0] * F_v
-    value = F_des - Lam * (J_Phi @ M_inv @ coupling_ctrl).item()
+    coupling = ts.J_x.T @ F_x + ts.J_v[0] * F_v  # J_x^T F_x^ctrl + J_v^T F_v^ctrl
     if external_force_coupling:
-        coupling_ext = ts.J_x.T @ F_ext[X_ROWS] + ts.J_v.T[:, 0] * F_ext[I_V]
-        value += Lam * (J_Phi @ M_inv @ coupling_ext).item()
+        coupling -= ts.J_x.T @ F_ext[X_ROWS] + ts.J_v[0] * F_ext[I_V]
+    value = F_des - ts.Lambda_Phi * (ts.JPhi_Minv @ coupling)
     if velocity_coupling:
-        value += Lam * (J_Phi @ M_inv @ terms.C_qdot - ts.Jdot_Phi @ terms.qdot).item()
+        value += ts.Lambda_Phi * (ts.JPhi_Minv @ terms.C_qdot - ts.Jdot_Phi[0] @ terms.qdot)
     return value
 
 
@@ -202,7 +206,7 @@ class ImpedanceSettings:
 
 
 def nullspace_term(terms: RobotTerms, ts: TaskSpace, s: ImpedanceSettings) -> float:
-    v = (ts.J_v @ terms.qdot).item()
+    v = ts.velocity[I_V]  # J_v qdot
     return nullspace_force(terms.q[s.nullspace_joint], s.q_v_des, v, s.nullspace_stiffness,
                            s.nullspace_damping)
 

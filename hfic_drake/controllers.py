@@ -85,7 +85,7 @@ class TaskSpaceController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, period, self._update)
         self.DeclareStateOutputPort("actuation", self._tau_index)
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
-        self.DeclareVectorOutputPort(
+        self._external_force_port = self.DeclareVectorOutputPort(
             "external_task_force", BasicVector(n), self._calc_external_task_force,
             prerequisites_of_calc={self.input_port_ticket(self._terms_port.get_index()),
                                    self.input_port_ticket(self._task_space_port.get_index()),
@@ -93,13 +93,10 @@ class TaskSpaceController(LeafSystem):
 
     # --- Ports. --------------------------------------------------------------------------------
 
-    def _external_forces(self, context, terms: RobotTerms, ts: TaskSpace) -> np.ndarray:
-        wrench = self._wrench_port.Eval(context)
-        return external_task_forces(ts, terms.J.T @ wrench)
-
     def _calc_external_task_force(self, context, output):
-        output.SetFromVector(self._external_forces(
-            context, self._terms_port.Eval(context), self._task_space_port.Eval(context)))
+        terms, ts = self._terms_port.Eval(context), self._task_space_port.Eval(context)
+        wrench = self._wrench_port.Eval(context)
+        output.SetFromVector(external_task_forces(ts, terms.J.T @ wrench))
 
     def _update(self, context, discrete_state):
         if self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] == 0.0:
@@ -107,9 +104,9 @@ class TaskSpaceController(LeafSystem):
         terms, ts = self._terms_port.Eval(context), self._task_space_port.Eval(context)
         desired = DesiredMotion.from_vector(self._motion_port.Eval(context))
         F_des = float(self._force_port.Eval(context)[0])
-        F_ext = self._external_forces(context, terms, ts)
+        F_ext = self._external_force_port.Eval(context)  # (cached: the PI loop reads it too)
         tau, F_ctrl = self._control(context, discrete_state, terms, ts, desired, F_des, F_ext)
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise FloatingPointError(
                 f"{self.get_name()}: non-finite torque at t = {context.get_time():.4f} s "
                 f"(cond(J_bar) = {ts.condition:.3g}): {tau}")

@@ -91,7 +91,8 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
                                        velocity, external)
             tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old, 0.3, s,
                                                   lambda w: C @ w, velocity, external)
-            assert_close(tau, tau_old, f"hybrid torque {velocity, external}", relative=relative)
+            assert_close(tau, tau_old, f"hybrid torque {velocity, external}",
+                         relative=relative)
             assert_close(F, F_old, f"hybrid F_ctrl {velocity, external}", relative=relative)
         assert_close(law.predicted_constraint_force(terms, ts, tau, F_ext),
                      frozen.predicted_constraint_force(old, ts_old, tau, F_ext_old),
@@ -103,7 +104,8 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
             tau, F = law.impedance_torque(terms, ts, desired, k_normal, F_normal, s, k_design)
             tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, k_normal, F_normal, s,
                                                      k_design)
-            assert_close(tau, tau_old, f"impedance torque {k_normal, k_design}", relative=relative)
+            assert_close(tau, tau_old, f"impedance torque {k_normal, k_design}",
+                         relative=relative)
             assert_close(F, F_old, f"impedance F_ctrl {k_normal, k_design}", relative=relative)
 
 
@@ -156,7 +158,8 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
                 tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, 0.0, F_normal, s,
                                                          1500.0)
             update = system.EvalUniquePeriodicDiscreteUpdate(context)
-            assert_close(update.get_vector(0).get_value(), tau_old, f"{kind} torque", relative=relative)
+            assert_close(update.get_vector(0).get_value(), tau_old, f"{kind} torque",
+                         relative=relative)
             condition, F_Phi, predicted, phi = update.get_vector(1).get_value()
             assert_close([condition, F_Phi, phi], [ts_old.condition, F_old[0], ts_old.phi],
                          f"{kind} diagnostics", relative=relative)
