@@ -80,9 +80,14 @@ class TaskSpaceController(LeafSystem):
         self._tau_index = self.DeclareDiscreteState(n)
         self._diag_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
         # The first torque is computed at initialization from the initial state (so the
-        # plant never steps with an unset command), then every period.
-        self.DeclareInitializationDiscreteUpdateEvent(self._update)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, period, self._update)
+        # plant never steps with an unset command), then every period from t = 0 on the
+        # time grid k T of the plant, the observer, the blender and the loggers. (An offset
+        # of one period put the ticks at T + k T, an ulp away from k T at about one tick in
+        # three; at half of those the controller ran before the plant's step of that
+        # instant and saw the state one step old.)
+        self._own_state = ()  # discrete states that only the ticks advance (subclasses)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("actuation", self._tau_index)
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
         self._external_force_port = self.DeclareVectorOutputPort(
@@ -97,6 +102,13 @@ class TaskSpaceController(LeafSystem):
         terms, ts = self._terms_port.Eval(context), self._task_space_port.Eval(context)
         wrench = self._wrench_port.Eval(context)
         output.SetFromVector(external_task_forces(ts, terms.J.T @ wrench))
+
+    def _initialize(self, context, discrete_state):
+        """The command before the first tick, which recomputes it at t = 0: the torque and
+        the diagnostics only, a controller's own loop state advances at the ticks."""
+        self._update(context, discrete_state)
+        for index in self._own_state:
+            discrete_state.set_value(index, context.get_discrete_state(index).get_value())
 
     def _update(self, context, discrete_state):
         if self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] == 0.0:
@@ -207,6 +219,7 @@ class ConventionalController(TaskSpaceController):
         # Discrete first-order low-pass, exact for a held input: y += (1 - e^{-w T})(u - y).
         self._alpha = 1.0 - np.exp(-2.0 * np.pi * force_loop.derivative_cutoff_hz * period)
         self._loop_index = self.DeclareDiscreteState(2)
+        self._own_state = (self._loop_index,)
         self._activation_port = self.DeclareVectorInputPort("activation", 1)
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):

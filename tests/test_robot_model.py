@@ -172,7 +172,7 @@ def test_exp3_torque_equals_the_per_system_evaluation(monkeypatch):
                              "controller: !HybridForceImpedance {}\napproach: null")
     station = build_diagram(scenario)
     result = run_station(station, 1.0, progress=False)
-    assert len(records) == 1000  # initialization and the ticks at 1, ..., 999 ms
+    assert len(records) == 1001  # initialization and the ticks at 0, 1, ..., 999 ms
     assert result.normal_force[result.t > 0.5].min() > 5.0  # pressing while moving
     assert np.abs(np.array([r[0].qdot for r in records])).max() > 0.5
     exact = ExactModel(station.dynamics)
