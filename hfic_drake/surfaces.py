@@ -19,6 +19,7 @@ scene geometry into the matching surface.  Surfaces are immutable and stateless.
 """
 
 import abc
+import math
 
 import numpy as np
 import pydrake.geometry as geometry
@@ -42,6 +43,11 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b of two 3-vectors (np.cross costs ~30 us a call in the 1 kHz loop)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
+
+
+def _norm(v: np.ndarray) -> float:
+    """|v|, as np.linalg.norm computes it (sqrt of v.v) without its ~5 us of overhead."""
+    return math.sqrt(v @ v)
 
 
 def _columns(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -235,7 +241,7 @@ class Cylinder(_RadialSurface):
         """(x, n, rho): axial position, radial outward unit vector and distance to the axis."""
         d = _vector3(p_W, "p_W") - self._center
         radial = self._radial_projector @ d
-        rho = float(np.linalg.norm(radial))
+        rho = _norm(radial)
         if rho < _SINGULAR_DISTANCE:
             raise ValueError(f"p_W = {p_W} lies on the cylinder axis, "
                              "where the normal is undefined")
@@ -286,7 +292,7 @@ class Sphere(_RadialSurface):
     def _radial(self, p_W) -> tuple[np.ndarray, np.ndarray, float]:
         """(d, n, rho): offset from the centre, radial outward unit vector and its length."""
         d = _vector3(p_W, "p_W") - self._center
-        rho = float(np.linalg.norm(d))
+        rho = _norm(d)
         if rho < _SINGULAR_DISTANCE:
             raise ValueError(f"p_W = {p_W} is the sphere centre, where the normal is undefined")
         return d, d / rho, rho
@@ -298,7 +304,7 @@ class Sphere(_RadialSurface):
     def _frame(self, n: np.ndarray) -> np.ndarray:
         k = self._reference(n)
         t1 = k - (k @ n) * n
-        t1 /= np.linalg.norm(t1)
+        t1 /= _norm(t1)
         return _columns(t1, cross(n, t1), n)
 
     def _frame_rate(self, n: np.ndarray, rho: float, pdot: np.ndarray) -> np.ndarray:
@@ -306,7 +312,7 @@ class Sphere(_RadialSurface):
         # t1 = w / |w| with w = k - (k.n) n; differentiate w, then the normalisation.
         k = self._reference(n)
         w = k - (k @ n) * n
-        w_norm = np.linalg.norm(w)
+        w_norm = _norm(w)
         t1 = w / w_norm
         wdot = -(k @ ndot) * n - (k @ n) * ndot
         t1dot = (wdot - (t1 @ wdot) * t1) / w_norm

@@ -124,10 +124,12 @@ def make_path(spec, surface, speed_scale: float = 1.0):
     raise TypeError(f"unsupported path {type(spec).__name__}")
 
 
+_TOOL_AXES = np.array([-1.0, 1.0, -1.0])  # the signs of the columns of R_WT in R_WS
+
+
 def tool_orientation(surface_frame: np.ndarray) -> np.ndarray:
     """R_WT with the tool z axis along the inward normal: [-t1, t2, -n]."""
-    t1, t2, n = surface_frame.T
-    return np.column_stack([-t1, t2, -n])
+    return surface_frame * _TOOL_AXES
 
 
 class DesiredTrajectory:
