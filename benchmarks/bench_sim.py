@@ -40,9 +40,9 @@ def cpu_per_second(simulator, duration) -> float:
     return (time.process_time() - start) / duration
 
 
-def anchor_diagram(scenario, t, q):
+def anchor_diagram(scenario, t, q, extra=None):
     """The scenario's plant closed by InverseDynamicsController at the controller rate,
-    tracking q(t)."""
+    tracking q(t); `extra(builder, scene)` may add systems (benchmarks/bench_floor.py)."""
     builder = DiagramBuilder()
     scene = add_scene(builder, scenario)
     scene.plant.SetDefaultPositions(scene.arm.arm, q[0])
@@ -68,6 +68,8 @@ def anchor_diagram(scenario, t, q):
     builder.Connect(controller.get_output_port_control(), torque_hold.get_input_port())
     builder.Connect(torque_hold.get_output_port(),
                     scene.plant.get_actuation_input_port(scene.arm.arm))
+    if extra is not None:
+        extra(builder, scene)
     return builder.Build()
 
 
