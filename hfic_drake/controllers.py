@@ -61,7 +61,8 @@ class TaskSpaceController(LeafSystem):
     """Base of the controllers: ports and the periodic update.
 
     Subclasses implement `_control(context, discrete_state, terms, ts, desired, F_des,
-    F_ext)` returning (tau, F_ctrl) and may declare more state."""
+    F_ext)` returning (tau, F_ctrl) and may declare more state (listed in `_own_state` when
+    only the periodic ticks may advance it, not the initialization)."""
 
     def __init__(self, settings: ImpedanceSettings, period: float):
         super().__init__()

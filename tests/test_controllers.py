@@ -206,3 +206,37 @@ def test_pi_removes_the_steady_state_error_of_a_wrong_model():
               f"{errors[name][0]:+.4f} / {errors[name][1]:+.4f} N")
     assert min(abs(e) for e in errors["no PI"]) > 0.3
     assert max(abs(e) for e in errors["PI"]) < 0.03
+
+
+def test_controllers_tick_with_the_plant(monkeypatch):
+    """The controllers' ticks fall on the instants k T of the plant's steps and of the other
+    1 kHz systems, bit for bit, and every tick sees the state after the plant's step of its
+    instant. Sim. 1 steps its plant at 1 kHz, and the safety monitor (an unrestricted update,
+    handled before the plant's step of the same instant) sees the state before it: the state
+    of tick k is the monitor's of k + 1."""
+    from hfic_drake.controllers import TaskSpaceController
+    from hfic_drake.safety import SafetyMonitor
+
+    ticks, checks = {}, {}
+    update, check = TaskSpaceController._update, SafetyMonitor._update
+
+    def recording_update(self, context, discrete_state):
+        if self.get_name() == "controller":
+            ticks[context.get_time()] = self._terms_port.Eval(context).q.copy()
+        return update(self, context, discrete_state)
+
+    def recording_check(self, context, state):
+        checks[context.get_time()] = self._state.Eval(context)[:7].copy()
+        return check(self, context, state)
+
+    monkeypatch.setattr(TaskSpaceController, "_update", recording_update)
+    monkeypatch.setattr(SafetyMonitor, "_update", recording_check)
+    scenario = load_scenario(diagrams_dir() / "sim1_circle_flat.yaml",
+                             "controller: !HybridForceImpedance {}\nduration: 0.3")
+    simulate(scenario, progress=False)
+    times = sorted(ticks)
+    assert len(times) == 300  # the initialization's t = 0 and k T for k = 1, ..., 299
+    assert times == sorted(checks)
+    stale = [t for t, t_next in zip(times, times[1:])
+             if not np.array_equal(ticks[t], checks[t_next])]
+    assert not stale, f"{len(stale)} ticks saw the state before the plant's step: {stale[:5]}"
