@@ -8,9 +8,11 @@ issue 11 (full diagram within 1.5x / 2x of the C++ anchor, a 150 us controller t
    (counted with sys.setprofile); then the C++ anchor of bench_sim.py (same plant,
    InverseDynamicsController at 1 kHz), the anchor plus as many trivial Python LeafSystems
    (each one periodic update that reads a 14-vector and stores it), the anchor plus as many
-   trivial callbacks per tick as the full diagram makes, and the anchor plus one Python
+   trivial callbacks per tick as the full diagram makes, the anchor plus one Python
    system that reads the contact results and body poses every tick (what logging the
-   contact wrench needs). CPU time (time.process_time) per simulated second, all in one run.
+   contact wrench needs), and for flexible joints (Exp. 3) the anchor plus the torque loop
+   (torque_loop.py, C++ primitives at the plant's rate) stepping alongside on the anchor's
+   torque. CPU time (time.process_time) per simulated second, all in one run.
 2. The tick's floor at the first state of the Exp. 3 path (the last one of a shorter run):
    the Drake calls the shared model needs (five mass matrices and Jacobians for M, Mdot, J,
    Jdot; bias, gravity, pose), the numpy linear-algebra calls of the task space and the
@@ -35,7 +37,8 @@ from hfic_drake.arm import NUM_JOINTS
 from hfic_drake.builder import build_diagram
 from hfic_drake.compare import variant_scenario
 from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import load_scenario
+from hfic_drake.scenario import FlexibleJoint, load_scenario
+from hfic_drake.torque_loop import make_torque_loop
 
 COUNT_WINDOW = 0.2  # [s] of the path over which the callbacks are counted
 
@@ -184,10 +187,20 @@ def main():
         def run(extra=None):
             return cpu_per_second(Simulator(anchor_diagram(scenario, t, q, extra)), duration)
 
+        def torque_loop(builder, scene):
+            loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
+                scenario.torque_loop.drive, 1.0 / scenario.torque_loop_rate, q[0]))
+            builder.Connect(builder.GetSubsystemByName("torque_hold").get_output_port(),
+                            loop.GetInputPort("commanded_torque"))
+            builder.Connect(scene.plant.get_state_output_port(scene.arm.arm),
+                            loop.GetInputPort("link_state"))
+
         anchor = run()
         with_systems = run(trivial(systems))
         with_callbacks = run(trivial(int(round(callbacks))))
         with_contact = run(contact)
+        flexible = isinstance(scenario.torque_loop, FlexibleJoint)
+        with_loop = run(torque_loop) if flexible else None
         print(f"{name} (hybrid), {duration:.2f} s simulated, CPU s per simulated s: full "
               f"diagram {full:6.3f} ({full / anchor:5.2f}x the anchor), {systems} Python "
               f"LeafSystems making {callbacks:5.1f} Python callbacks per tick; "
@@ -196,7 +209,8 @@ def main():
               f"({with_systems / anchor:5.2f}x); anchor + {int(round(callbacks))} trivial "
               f"callbacks per tick {with_callbacks:6.3f} ({with_callbacks / anchor:5.2f}x); "
               f"anchor + contact results read per tick {with_contact:6.3f} "
-              f"({with_contact / anchor:5.2f}x)")
+              f"({with_contact / anchor:5.2f}x)" + ("" if with_loop is None else
+              f"; anchor + the torque loop {with_loop:6.3f} ({with_loop / anchor:5.2f}x)"))
         if name == "exp3_cylinder_fast":
             on_path = np.flatnonzero(t >= station.trajectory.path_start_time)
             state = log.data()[:, on_path[0] if len(on_path) else -1]
