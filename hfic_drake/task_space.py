@@ -130,7 +130,7 @@ def compute_task_space(terms: RobotTerms, surface: Surface, nullspace_joint: int
 
     `nullspace_joint` is the 0-based index of the joint q_v that parametrizes the self-motion.
     (Every numpy call costs ~1-2 us at these sizes, a linalg call ~10 us: products are shared,
-    rows are written in place, and only the row of Lambda_y's rate that J_v needs is formed.)
+    the rows of J_bar and its rate are written in place.)
     """
     J, Jdot, qdot = terms.J, terms.Jdot, terms.qdot
     phi, S, S_dot = surface.local_frame(terms.p, J[3:] @ qdot)
