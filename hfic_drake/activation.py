@@ -74,6 +74,11 @@ def activation_step(state: np.ndarray, force: float, t: float, period: float,
     return np.array([alpha0, target, t_start, t_condition, alpha])
 
 
+def impedance_enabled(state: np.ndarray) -> float:
+    """0 once the hand-over is complete (alpha = 1 with no transition under way), else 1."""
+    return 0.0 if state[_ALPHA] == 1.0 and state[_TARGET] == 1.0 else 1.0
+
+
 class ActivationBlender(LeafSystem):
     def __init__(self, settings: ActivationSettings, period: float):
         super().__init__()
@@ -82,19 +87,20 @@ class ActivationBlender(LeafSystem):
         self._force = self.DeclareVectorInputPort("measured_force", 1)
         self._impedance = self.DeclareVectorInputPort("impedance_actuation", 7)
         self._force_control = self.DeclareVectorInputPort("force_actuation", 7)
-        self._state = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, -1.0, 0.0]))
+        initial = np.array([0.0, 0.0, 0.0, -1.0, 0.0])
+        self._state = self.DeclareDiscreteState(initial)
+        # alpha and the enabled flag of the last tick as their own states: held outputs
+        # without a Python call each (the update writes them with the state they derive from).
+        self._alpha_index = self.DeclareDiscreteState([initial[_ALPHA]])
+        self._enabled_index = self.DeclareDiscreteState([impedance_enabled(initial)])
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
             "actuation", BasicVector(7), self._calc_actuation,
             prerequisites_of_calc={self.input_port_ticket(self._impedance.get_index()),
                                    self.input_port_ticket(self._force_control.get_index()),
                                    self.discrete_state_ticket(self._state)})
-        self.DeclareVectorOutputPort(
-            "activation", BasicVector(1), self._calc_activation,
-            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
-        self.DeclareVectorOutputPort(
-            "impedance_enabled", BasicVector(1), self._calc_impedance_enabled,
-            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+        self.DeclareStateOutputPort("activation", self._alpha_index)
+        self.DeclareStateOutputPort("impedance_enabled", self._enabled_index)
 
     def _alpha(self, context) -> float:
         """alpha of the last tick: the blended torque is held between ticks."""
@@ -103,18 +109,13 @@ class ActivationBlender(LeafSystem):
     def _update(self, context, discrete_state):
         state = context.get_discrete_state(self._state).get_value()
         force = float(self._force.Eval(context)[0])
-        discrete_state.set_value(self._state, activation_step(
-            state, force, context.get_time(), self._period, self._settings))
+        state = activation_step(state, force, context.get_time(), self._period, self._settings)
+        discrete_state.set_value(self._state, state)
+        discrete_state.set_value(self._alpha_index, [state[_ALPHA]])
+        discrete_state.set_value(self._enabled_index, [impedance_enabled(state)])
 
     def _calc_actuation(self, context, output):
         alpha = self._alpha(context)
         output.SetFromVector((1.0 - alpha) * self._impedance.Eval(context)
                              + alpha * self._force_control.Eval(context))
 
-    def _calc_activation(self, context, output):
-        output.SetAtIndex(0, self._alpha(context))
-
-    def _calc_impedance_enabled(self, context, output):
-        state = context.get_discrete_state(self._state).get_value()
-        handed_over = state[_ALPHA] == 1.0 and state[_TARGET] == 1.0
-        output.SetAtIndex(0, 0.0 if handed_over else 1.0)
