@@ -111,9 +111,9 @@ def wrench_from_joint_torque(J: np.ndarray, tau_ext: np.ndarray,
     """W = pinv(J^T) tau_ext, damped: the TCP wrench [m; f] whose joint torque J^T W is
     closest to tau_ext (least squares). Singular values s of J are inverted as
     s / (s^2 + damping^2), so W stays bounded near singular poses; away from them the
-    relative error is (damping / s_min)^2."""
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)  # J = U S Vt, J^T = Vt^T S U^T
-    return U @ ((s / (s ** 2 + damping ** 2)) * (Vt @ tau_ext))
+    relative error is (damping / s_min)^2. With J = U S V^T that inverse is
+    U S (S^2 + damping^2)^-1 V^T = (J J^T + damping^2 I)^-1 J: one 6x6 solve."""
+    return np.linalg.solve(J @ J.T + damping ** 2 * np.eye(6), J @ tau_ext)
 
 
 class MomentumObserver(LeafSystem):
