@@ -61,7 +61,8 @@ class TaskSpaceController(LeafSystem):
     """Base of the controllers: ports and the periodic update.
 
     Subclasses implement `_control(context, discrete_state, terms, ts, desired, F_des,
-    F_ext)` returning (tau, F_ctrl) and may declare more state."""
+    F_ext)` returning (tau, F_ctrl) and may declare more state (listed in `_own_state` when
+    only the periodic ticks may advance it, not the initialization)."""
 
     def __init__(self, settings: ImpedanceSettings, period: float):
         super().__init__()
@@ -80,12 +81,17 @@ class TaskSpaceController(LeafSystem):
         self._tau_index = self.DeclareDiscreteState(n)
         self._diag_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
         # The first torque is computed at initialization from the initial state (so the
-        # plant never steps with an unset command), then every period.
-        self.DeclareInitializationDiscreteUpdateEvent(self._update)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, period, self._update)
+        # plant never steps with an unset command), then every period from t = 0 on the
+        # time grid k T of the plant, the observer, the blender and the loggers. (An offset
+        # of one period put the ticks at T + k T, an ulp away from k T at about one tick in
+        # three; at half of those the controller ran before the plant's step of that
+        # instant and saw the state one step old.)
+        self._own_state = ()  # discrete states that only the ticks advance (subclasses)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("actuation", self._tau_index)
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
-        self.DeclareVectorOutputPort(
+        self._external_force_port = self.DeclareVectorOutputPort(
             "external_task_force", BasicVector(n), self._calc_external_task_force,
             prerequisites_of_calc={self.input_port_ticket(self._terms_port.get_index()),
                                    self.input_port_ticket(self._task_space_port.get_index()),
@@ -93,13 +99,17 @@ class TaskSpaceController(LeafSystem):
 
     # --- Ports. --------------------------------------------------------------------------------
 
-    def _external_forces(self, context, terms: RobotTerms, ts: TaskSpace) -> np.ndarray:
-        wrench = self._wrench_port.Eval(context)
-        return external_task_forces(ts, terms.J.T @ wrench)
-
     def _calc_external_task_force(self, context, output):
-        output.SetFromVector(self._external_forces(
-            context, self._terms_port.Eval(context), self._task_space_port.Eval(context)))
+        terms, ts = self._terms_port.Eval(context), self._task_space_port.Eval(context)
+        wrench = self._wrench_port.Eval(context)
+        output.SetFromVector(external_task_forces(ts, terms.J.T @ wrench))
+
+    def _initialize(self, context, discrete_state):
+        """The command before the first tick, which recomputes it at t = 0: the torque and
+        the diagnostics only, a controller's own loop state advances at the ticks."""
+        self._update(context, discrete_state)
+        for index in self._own_state:
+            discrete_state.set_value(index, context.get_discrete_state(index).get_value())
 
     def _update(self, context, discrete_state):
         if self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] == 0.0:
@@ -107,9 +117,9 @@ class TaskSpaceController(LeafSystem):
         terms, ts = self._terms_port.Eval(context), self._task_space_port.Eval(context)
         desired = DesiredMotion.from_vector(self._motion_port.Eval(context))
         F_des = float(self._force_port.Eval(context)[0])
-        F_ext = self._external_forces(context, terms, ts)
+        F_ext = self._external_force_port.Eval(context)  # (cached: the PI loop reads it too)
         tau, F_ctrl = self._control(context, discrete_state, terms, ts, desired, F_des, F_ext)
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise FloatingPointError(
                 f"{self.get_name()}: non-finite torque at t = {context.get_time():.4f} s "
                 f"(cond(J_bar) = {ts.condition:.3g}): {tau}")
@@ -210,6 +220,7 @@ class ConventionalController(TaskSpaceController):
         # Discrete first-order low-pass, exact for a held input: y += (1 - e^{-w T})(u - y).
         self._alpha = 1.0 - np.exp(-2.0 * np.pi * force_loop.derivative_cutoff_hz * period)
         self._loop_index = self.DeclareDiscreteState(2)
+        self._own_state = (self._loop_index,)
         self._activation_port = self.DeclareVectorInputPort("activation", 1)
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
