@@ -37,9 +37,12 @@ class DesiredMotion:
 
     @staticmethod
     def from_vector(x) -> "DesiredMotion":
+        """From `to_vector()`'s layout; x may also be a log (N, 24) of them, giving fields
+        with the sample index first."""
         x = np.asarray(x, dtype=float)
-        return DesiredMotion(p=x[0:3], R=x[3:12].reshape(3, 3), v=x[12:15], w=x[15:18],
-                             a=x[18:21], alpha=x[21:24])
+        return DesiredMotion(p=x[..., 0:3], R=x[..., 3:12].reshape(x.shape[:-1] + (3, 3)),
+                             v=x[..., 12:15], w=x[..., 15:18], a=x[..., 18:21],
+                             alpha=x[..., 21:24])
 
 
 @dc.dataclass
@@ -108,6 +111,12 @@ def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     omega = np.sqrt(np.maximum(omega2, 0.0))
     LU = L @ U
     return (LU * (2.0 * zeta * omega)) @ LU.T
+
+
+def lowpass_gain(cutoff_hz: float, period: float) -> float:
+    """a of the first-order low-pass y_k+1 = y_k + a (u_k - y_k) sampled every `period`:
+    1 - exp(-2 pi f_c T), exact for an input held over the period."""
+    return 1.0 - np.exp(-2.0 * np.pi * cutoff_hz * period)
 
 
 def stiffness_matrix(translational: float, rotational: float) -> np.ndarray:

@@ -5,24 +5,7 @@ rate computes the joint torque from the sampled inputs and stores it as discrete
 the `actuation` output holds between ticks (a zero-order hold). The model terms and the task
 space arrive from a `robot_model.RobotModel`, evaluated once per tick for every reader.
 
-Common ports:
-
-.. pydrake_system::
-
-    name: TaskSpaceController
-    input_ports:
-    - robot_terms
-    - task_space
-    - desired_motion
-    - desired_force
-    - measured_wrench
-    - enabled (optional)
-    - force_feedback (HybridForceImpedanceController only)
-    - activation (ConventionalController only)
-    output_ports:
-    - actuation
-    - diagnostics
-    - external_task_force
+Every controller's ports are in its class docstring; what they carry:
 
 - `robot_terms`, `task_space` (abstract): `RobotModel`'s outputs at the estimated state.
 - `desired_motion` (24): `DesiredMotion.to_vector()` of the desired TCP motion.
@@ -58,7 +41,8 @@ DIAGNOSTICS = ("jbar_condition", "F_Phi_ctrl", "F_Phi_predicted", "phi")
 
 
 class TaskSpaceController(LeafSystem):
-    """Base of the controllers: ports and the periodic update.
+    """Base of the controllers: the common ports (the module docstring says what they carry)
+    and the periodic update.
 
     Subclasses implement `_control(context, discrete_state, terms, ts, desired, F_des,
     F_ext)` returning (tau, F_ctrl) and may declare more state (listed in `_own_state` when
@@ -134,7 +118,23 @@ class TaskSpaceController(LeafSystem):
 
 class CartesianImpedanceController(TaskSpaceController):
     """Gravity-compensated Cartesian impedance, seed eq. (3)-(4), stiff along the normal too:
-    it closes contact by a set-point below the surface."""
+    it closes contact by a set-point below the surface.
+
+    .. pydrake_system::
+
+        name: CartesianImpedanceController
+        input_ports:
+        - robot_terms
+        - task_space
+        - desired_motion
+        - desired_force
+        - measured_wrench
+        - enabled (optional)
+        output_ports:
+        - actuation
+        - diagnostics
+        - external_task_force
+    """
 
     def __init__(self, settings, period, normal_stiffness: float):
         super().__init__(settings, period)
@@ -146,7 +146,23 @@ class CartesianImpedanceController(TaskSpaceController):
 
 
 class GravityCompensationController(TaskSpaceController):
-    """tau = g(q): eq. (3) with no impedance force."""
+    """tau = g(q): eq. (3) with no impedance force.
+
+    .. pydrake_system::
+
+        name: GravityCompensationController
+        input_ports:
+        - robot_terms
+        - task_space
+        - desired_motion
+        - desired_force
+        - measured_wrench
+        - enabled (optional)
+        output_ports:
+        - actuation
+        - diagnostics
+        - external_task_force
+    """
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         return terms.g.copy(), np.zeros(NUM_JOINTS)
@@ -158,7 +174,24 @@ class HybridForceImpedanceController(TaskSpaceController):
 
     The law needs C(q, qdot) w for one velocity w of its own (C_x xd_des of eq. (16)): two
     bias terms on `dynamics` (the model `RobotModel` evaluates), in a plant context that a
-    cache entry keeps at the positions of `robot_terms`."""
+    cache entry keeps at the positions of `robot_terms`.
+
+    .. pydrake_system::
+
+        name: HybridForceImpedanceController
+        input_ports:
+        - robot_terms
+        - task_space
+        - desired_motion
+        - desired_force
+        - measured_wrench
+        - enabled (optional)
+        - force_feedback
+        output_ports:
+        - actuation
+        - diagnostics
+        - external_task_force
+    """
 
     def __init__(self, dynamics: ArmDynamics, settings, period, velocity_coupling: bool = True,
                  external_force_coupling: bool = True):
@@ -208,7 +241,24 @@ class ConventionalController(TaskSpaceController):
     Extra input `activation` (1): alpha of the activation blending (1 without an approach);
     the integral advances by alpha e dt, so it does not wind up while the impedance
     controller closes contact. Extra discrete state: [integral of the force error,
-    low-passed force error]."""
+    low-passed force error].
+
+    .. pydrake_system::
+
+        name: ConventionalController
+        input_ports:
+        - robot_terms
+        - task_space
+        - desired_motion
+        - desired_force
+        - measured_wrench
+        - enabled (optional)
+        - activation
+        output_ports:
+        - actuation
+        - diagnostics
+        - external_task_force
+    """
 
     def __init__(self, settings, period, force_loop: ForceLoopGains,
                  normal_damping_stiffness: float = 0.0):
@@ -218,7 +268,7 @@ class ConventionalController(TaskSpaceController):
         self._loop = force_loop
         self._normal_damping_stiffness = normal_damping_stiffness
         # Discrete first-order low-pass, exact for a held input: y += (1 - e^{-w T})(u - y).
-        self._alpha = 1.0 - np.exp(-2.0 * np.pi * force_loop.derivative_cutoff_hz * period)
+        self._alpha = law.lowpass_gain(force_loop.derivative_cutoff_hz, period)
         self._loop_index = self.DeclareDiscreteState(2)
         self._own_state = (self._loop_index,)
         self._activation_port = self.DeclareVectorInputPort("activation", 1)

@@ -40,6 +40,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
 from .arm import TCP_FRAME, TOOL_BODY
+from .control_laws import lowpass_gain
 from .sensors import sample_noise
 
 
@@ -120,7 +121,7 @@ class WristForceTorqueSensor(LeafSystem):
         if cutoff_hz is None or np.isinf(cutoff_hz):
             self._alpha = 1.0
         elif cutoff_hz > 0.0:
-            self._alpha = 1.0 - np.exp(-2.0 * np.pi * cutoff_hz * self._period)
+            self._alpha = lowpass_gain(cutoff_hz, self._period)
         else:
             raise ValueError(f"cutoff_hz must be positive (or None), got {cutoff_hz}")
         if int(seed) < 0:

@@ -1,8 +1,9 @@
 """Where the package's model files live, and how a Drake parser finds them.
 
-The models (and the scenario files of `diagrams/`) are shipped as package data (`hfic_drake.models`, mapped onto the top-level
-`models/` folder by pyproject.toml), so `package://hfic_drake/...` resolves in an installed
-wheel, an editable install and a bare source checkout alike, with nothing fetched at run time.
+The models (and the scenario files of `diagrams/`) are shipped as package data
+(`hfic_drake.models`, mapped onto the top-level `models/` folder by pyproject.toml), so
+`package://hfic_drake/...` resolves in an installed wheel, an editable install and a bare
+source checkout alike, with nothing fetched at run time.
 """
 
 from importlib import resources

@@ -1,23 +1,9 @@
 """The controllers' model of the arm, evaluated once per tick for every system that needs it.
 
-.. pydrake_system::
-
-    name: RobotModel
-    input_ports:
-    - estimated_state
-    output_ports:
-    - robot_terms
-    - task_space
-
-- `estimated_state` (14): [q; qdot] of the arm, as the controllers see it.
-- `robot_terms` (abstract `arm.RobotTerms`): M, Mdot, C qdot, g, the TCP pose, J and Jdot at
-  `estimated_state` (`ArmDynamics.evaluate`).
-- `task_space` (abstract `task_space.TaskSpace`): J_bar, its inverse and the terms of eq.
-  (11), (14) on the constraint surface, from `robot_terms`.
-
-The controller, the approach controller and the momentum observer read these ports instead
-of evaluating the model themselves: the systems framework caches an output port per context,
-so every reader of one tick gets the same evaluation. The model's plant context lives in a
+The LeafSystem is `RobotModel` (its ports in its docstring). The controller, the approach
+controller and the momentum observer read its ports instead of evaluating the model
+themselves: the systems framework caches an output port per context, so every reader of one
+tick gets the same evaluation. The model's plant context lives in a
 cache entry that depends only on `estimated_state` (cloned contexts stay independent).
 """
 
@@ -50,7 +36,23 @@ class _Scratch:
 
 
 class RobotModel(LeafSystem):
-    """See the module docstring for the ports."""
+    """The model terms and the task space at the estimated state, once per tick.
+
+    .. pydrake_system::
+
+        name: RobotModel
+        input_ports:
+        - estimated_state
+        output_ports:
+        - robot_terms
+        - task_space
+
+    - `estimated_state` (14): [q; qdot] of the arm, as the controllers see it.
+    - `robot_terms` (abstract `arm.RobotTerms`): M, Mdot, C qdot, g, the TCP pose, J and
+      Jdot at `estimated_state` (`ArmDynamics.evaluate`).
+    - `task_space` (abstract `task_space.TaskSpace`): J_bar, its inverse and the terms of eq.
+      (11), (14) on the constraint surface, from `robot_terms`.
+    """
 
     def __init__(self, dynamics: ArmDynamics, surface: SurfaceGeometry, nullspace_joint: int,
                  max_condition: float = 1e4, stop_on_singularity: bool = False):

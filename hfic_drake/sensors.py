@@ -1,19 +1,4 @@
-"""Sensors: the ground-truth contact wrench, and the 1 kHz sampling of joint signals.
-
-.. pydrake_system::
-
-    name: ContactWrenchSensor
-    input_ports:
-    - contact_results
-    - body_poses
-    output_ports:
-    - wrench
-
-- `contact_results`: the plant's ContactResults.
-- `body_poses`: the plant's body poses (to find the TCP).
-- `wrench` (6): [m; f], the total contact spatial force exerted on the tool by everything it
-  touches, shifted to the TCP and expressed in the world frame.
-"""
+"""Sensors: the ground-truth contact wrench, and the 1 kHz sampling of joint signals."""
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -25,6 +10,23 @@ from .surfaces import cross
 
 
 class ContactWrenchSensor(LeafSystem):
+    """The true contact wrench on the tool at the TCP, from the plant's contact results.
+
+    .. pydrake_system::
+
+        name: ContactWrenchSensor
+        input_ports:
+        - contact_results
+        - body_poses
+        output_ports:
+        - wrench
+
+    - `contact_results`: the plant's ContactResults.
+    - `body_poses`: the plant's body poses (to find the TCP).
+    - `wrench` (6): [m; f], the total contact spatial force exerted on the tool by everything
+      it touches, shifted to the TCP and expressed in the world frame.
+    """
+
     def __init__(self, tool_body_index, tool_geometry_ids, X_BT: RigidTransform):
         """`tool_geometry_ids`: the tool's collision geometries (hydroelastic contacts are
         reported per geometry); `X_BT`: the TCP in the tool body frame."""
@@ -91,7 +93,17 @@ class SampledSensor(LeafSystem):
     a system ticking at the same instants reads the previous sample, so the sensor adds one
     tick of measurement delay (the controller's view on the robot).
 
-    Ports: input `signal` (n), output `measurement` (n)."""
+    .. pydrake_system::
+
+        name: SampledSensor
+        input_ports:
+        - signal
+        output_ports:
+        - measurement
+
+    - `signal` (n): the true signal.
+    - `measurement` (n): its last sample plus noise, held between samples.
+    """
 
     def __init__(self, size: int, period: float, noise_std, seed: int, initial):
         """`initial`: the reading before the first sample (the signal's initial value, so

@@ -20,6 +20,7 @@ from tqdm import tqdm
 from . import interrupts, visualization
 from .arm import NUM_JOINTS
 from .builder import Station, build_diagram
+from .control_laws import DesiredMotion
 from .scenario import Scenario
 from .scenario_loader import dump_scenario
 
@@ -214,9 +215,8 @@ def _collect(station: Station, context, wall: float, duration: float, stop_reaso
     pad_gap = np.array([surface.phi(pi + Ri @ pad.center_T) for pi, Ri in zip(p, R)]) \
         - pad.radius
     coords = np.array([surface.coordinates(pi) for pi in p])
-    desired = log("desired_motion")[1]
-    p_des = desired[:, 0:3]
-    coords_des = np.array([surface.coordinates(pi) for pi in p_des])
+    desired = DesiredMotion.from_vector(log("desired_motion")[1])
+    coords_des = np.array([surface.coordinates(pi) for pi in desired.p])
     scenario_yaml = dump_scenario(station.scenario)
     monitor = station.diagram.GetSubsystemByName("safety_monitor")
     violations = monitor.violations(monitor.GetMyContextFromRoot(context))
@@ -224,10 +224,10 @@ def _collect(station: Station, context, wall: float, duration: float, stop_reaso
         scenario_yaml=scenario_yaml, controller=type(station.controller).__name__,
         t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
         tau_applied=log("applied_torque")[1], p_tcp=p, R_tcp=R, V_tcp=V,
-        contact_wrench=wrench, measured_wrench=log("measured_wrench")[1], normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
-        phi=coords[:, 2], pad_gap=pad_gap, surface_uv=coords[:, :2], p_desired=p_des,
-        R_desired=desired[:, 3:12].reshape(-1, 3, 3),
-        V_desired=np.concatenate([desired[:, 15:18], desired[:, 12:15]], axis=1),
+        contact_wrench=wrench, measured_wrench=log("measured_wrench")[1],
+        normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
+        phi=coords[:, 2], pad_gap=pad_gap, surface_uv=coords[:, :2], p_desired=desired.p,
+        R_desired=desired.R, V_desired=np.concatenate([desired.w, desired.v], axis=1),
         surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
         diagnostics=log("diagnostics")[1],
         activation=(log("activation")[1][:, 0] if "activation" in station.loggers
