@@ -9,14 +9,12 @@ from pydrake.systems.primitives import (ConstantValueSource, ConstantVectorSourc
                                         LogVectorOutput, TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
-from conftest import ARM
+from conftest import ARM, NULLSPACE_JOINT, SURFACES, controller_settings
 from hfic_drake.activation import (ActivationBlender, ActivationSettings, activation_step,
                                    activation_value)
 from hfic_drake.control_laws import DesiredMotion
 from hfic_drake.controllers import CartesianImpedanceController
 from hfic_drake.task_space import compute_task_space
-from test_controllers import settings as controller_settings
-from test_task_space import NULLSPACE_JOINT, SURFACES
 from hfic_drake.metrics import force_errors
 from hfic_drake.resources import diagrams_dir
 from hfic_drake.scenario_loader import load_scenario

@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 
-from conftest import coriolis_of, random_configuration
+from conftest import NULLSPACE_JOINT, SURFACES, coriolis_of, random_configuration
 from hfic_drake import control_laws as law
 from hfic_drake.control_laws import DesiredMotion, ImpedanceSettings
 from hfic_drake.task_space import compute_task_space, coriolis_x
 from hfic_drake.trajectories import _exp_so3
-from test_task_space import NULLSPACE_JOINT, SURFACES
 
 
 def constrained_dynamics(terms, ts, tau, F_ext):

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from conftest import ARM, coriolis_of, random_configuration
+from conftest import (ARM, NULLSPACE_JOINT, SURFACES, controller_settings, coriolis_of,
+                      random_configuration)
 from hfic_drake import control_laws as law
-from hfic_drake.control_laws import DesiredMotion, ImpedanceSettings
+from hfic_drake.control_laws import DesiredMotion
 from hfic_drake.controllers import (DIAGNOSTICS, CartesianImpedanceController,
                                     ConventionalController, ForceLoopGains,
                                     HybridForceImpedanceController)
@@ -16,16 +17,8 @@ from hfic_drake.resources import diagrams_dir
 from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.simulation import simulate
 from hfic_drake.task_space import compute_task_space, external_task_forces
-from test_task_space import NULLSPACE_JOINT, SURFACES
 
 PERIOD = 1e-3
-
-
-def settings():
-    return ImpedanceSettings(K_x=law.stiffness_matrix(1500.0, 300.0), damping_ratio=0.7,
-                             nullspace_joint=NULLSPACE_JOINT,
-                             q_v_des=np.deg2rad(ARM.q0_deg[NULLSPACE_JOINT]),
-                             nullspace_stiffness=20.0, nullspace_damping=5.0)
 
 
 def fixed_inputs(system, context, terms, surface, desired, F_des, wrench):
@@ -48,7 +41,7 @@ def some_state(dynamics, rng):
 
 
 def test_ports_use_drakes_names(dynamics):
-    c = HybridForceImpedanceController(dynamics, settings(), PERIOD)
+    c = HybridForceImpedanceController(dynamics, controller_settings(), PERIOD)
     inputs = {c.get_input_port(i).get_name() for i in range(c.num_input_ports())}
     outputs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
     assert inputs == {"robot_terms", "task_space", "desired_motion", "desired_force",
@@ -64,14 +57,14 @@ def test_hybrid_system_computes_the_law(dynamics, rng):
     """The LeafSystem's update is exactly the numpy law on the same inputs."""
     terms, desired, wrench = some_state(dynamics, rng)
     surface = SURFACES["plane"]
-    c = HybridForceImpedanceController(dynamics, settings(), PERIOD)
+    c = HybridForceImpedanceController(dynamics, controller_settings(), PERIOD)
     context = c.CreateDefaultContext()
     fixed_inputs(c, context, terms, surface, desired, 10.0, wrench)
     c.GetInputPort("force_feedback").FixValue(context, [0.7])
     tau = c.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
     ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
     F_ext = external_task_forces(ts, terms.J.T @ wrench)
-    expected, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.7, settings(),
+    expected, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.7, controller_settings(),
                                     coriolis_of(dynamics, terms))
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
     # The measured constraint force: the wrench's normal force (pressing down, +z on the
@@ -83,7 +76,7 @@ def test_hybrid_system_computes_the_law(dynamics, rng):
 def test_disabled_controller_holds_its_torque(dynamics, rng):
     """`enabled` = 0 skips the tick: the torque and diagnostics stay as they were."""
     terms, desired, wrench = some_state(dynamics, rng)
-    c = CartesianImpedanceController(settings(), PERIOD, normal_stiffness=1000.0)
+    c = CartesianImpedanceController(controller_settings(), PERIOD, normal_stiffness=1000.0)
     context = c.CreateDefaultContext()
     fixed_inputs(c, context, terms, SURFACES["plane"], desired, 10.0, wrench)
     c.GetInputPort("enabled").FixValue(context, [1.0])
@@ -109,8 +102,8 @@ def test_near_singular_configuration(dynamics):
     terms = dynamics.evaluate(dynamics.create_context(), q, np.zeros(7))
     desired = DesiredMotion(p=terms.p, R=terms.R, v=np.zeros(3), w=np.zeros(3),
                             a=np.zeros(3), alpha=np.zeros(3))
-    for c in [HybridForceImpedanceController(dynamics, settings(), PERIOD),
-              ConventionalController(settings(), PERIOD, force_loop=ForceLoopGains(
+    for c in [HybridForceImpedanceController(dynamics, controller_settings(), PERIOD),
+              ConventionalController(controller_settings(), PERIOD, force_loop=ForceLoopGains(
                   kp=0.2, ki=5.0, kd=0.0, derivative_cutoff_hz=20.0, integral_limit=20.0,
                   contact_threshold=1.0))]:
         context = c.CreateDefaultContext()
@@ -156,7 +149,7 @@ def test_zero_pi_gains_are_bit_identical(dynamics, rng):
     terms, desired, wrench = some_state(dynamics, rng)
     taus = []
     for value in (feedback, [0.0]):
-        c = HybridForceImpedanceController(dynamics, settings(), PERIOD)
+        c = HybridForceImpedanceController(dynamics, controller_settings(), PERIOD)
         context = c.CreateDefaultContext()
         fixed_inputs(c, context, terms, SURFACES["plane"], desired, 10.0, wrench)
         c.GetInputPort("force_feedback").FixValue(context, value)

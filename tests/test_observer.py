@@ -2,116 +2,22 @@
 first-order response, the system alone, and in closed loop on the moving arm (discrete plant
 at 3 kHz, observer and test controller at 1 kHz) with a known wrench applied at the TCP."""
 
-import dataclasses as dc
 import functools
 
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import (AddMultibodyPlant, ExternallyAppliedSpatialForce,
-                                     MultibodyPlantConfig)
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
-from conftest import ARM
-from hfic_drake.arm import TCP_FRAME, TOOL_BODY, ArmDynamics, add_arm, make_arm_model
+from conftest import ARM, PERIOD, Q0, WRENCH, add_driver, add_plant, applied_tcp_wrench, sinusoid
+from hfic_drake.arm import ArmDynamics, make_arm_model
 from hfic_drake.robot_model import RobotModel
 from hfic_drake.surfaces import PlaneGeometry
 from hfic_drake.observer import (MomentumObserverSystem, external_torque_over_step, filter_pole,
                                  observer_step, torque_over_step, wrench_from_joint_torque)
 
-PLANT_STEP = 1.0 / 3000.0
-PERIOD = 1e-3
-Q0 = np.deg2rad(ARM.q0_deg)
-# [m; f] on the tool at the TCP, world frame [Nm, N].
-WRENCH = np.array([0.3, -0.2, 0.5, 5.0, -3.0, 10.0])
-KP = np.array([600.0, 600.0, 300.0, 300.0, 100.0, 50.0, 30.0])
-KD = np.array([40.0, 40.0, 20.0, 20.0, 5.0, 3.0, 2.0])
-
-
-# --- Test rig: a joint-space PD with gravity compensation tracking a sinusoid. -----------------
-
-@dc.dataclass
-class _GravityScratch:
-    context: object
-    g: np.ndarray = None
-
-
-class JointPDGravity(LeafSystem):
-    """tau = g(q) + K_p (q_d - q) + K_d (qdot_d - qdot), discrete at `period` (test driver).
-
-    Inputs `estimated_state` (14) and `desired_state` (14); output `actuation` (7)."""
-
-    def __init__(self, model_plant, kp, kd, period):
-        super().__init__()
-        self._plant, self._kp, self._kd = model_plant, kp, kd
-        self._state = self.DeclareVectorInputPort("estimated_state", 14)
-        self._desired = self.DeclareVectorInputPort("desired_state", 14)
-        self._model = self.DeclareCacheEntry(
-            description="gravity torque at the estimated state",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(
-                    _GravityScratch(model_plant.CreateDefaultContext())),
-                calc=self._calc_gravity),
-            prerequisites_of_calc={self.input_port_ticket(self._state.get_index())})
-        self._tau = self.DeclareDiscreteState(7)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareStateOutputPort("actuation", self._tau)
-
-    def _calc_gravity(self, context, abstract_value):
-        scratch = abstract_value.get_mutable_value()
-        self._plant.SetPositions(scratch.context, self._state.Eval(context)[:7])
-        scratch.g = -self._plant.CalcGravityGeneralizedForces(scratch.context)
-
-    def _update(self, context, discrete_state):
-        x, x_d = self._state.Eval(context), self._desired.Eval(context)
-        g = self._model.Eval(context).g
-        discrete_state.set_value(
-            self._tau, g + self._kp * (x_d[:7] - x[:7]) + self._kd * (x_d[7:] - x[7:]))
-
-
-def sinusoid(q0, amplitude, omega, duration, hold=0.0) -> PiecewisePolynomial:
-    """q_d = q0 + A (sin(w s + phi_i) - sin(phi_i)), s = t - hold (q0 before), per joint
-    phases phi_i, as a cubic Hermite trajectory of [q; qdot]; peak rate A w."""
-    phases = 0.7 * np.arange(7)
-    times = np.arange(0.0, duration + 0.01, 0.002)
-    s = np.maximum(times - hold, 0.0)[None, :]
-    moving = (times >= hold)[None, :]
-    q = q0[:, None] + amplitude * (np.sin(omega * s + phases[:, None])
-                                   - np.sin(phases[:, None]))
-    qdot = moving * amplitude * omega * np.cos(omega * s + phases[:, None])
-    return PiecewisePolynomial.CubicHermite(times, q, qdot)
-
-
-def add_plant(builder):
-    """The simulated arm + tool (not finalized): discrete, 3 kHz, lagged contact."""
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=PLANT_STEP, discrete_contact_approximation="lagged"),
-        builder)
-    handles = add_arm(plant, ARM.arm_model, ARM.tool_model, ARM.motor_inertia_scale,
-                      scene_graph)
-    return plant, scene_graph, handles
-
-
-def add_driver(builder, plant, handles, desired_source):
-    model, _ = make_arm_model(ARM.arm_model, ARM.tool_model, ARM.motor_inertia_scale)
-    pd = builder.AddNamedSystem("pd", JointPDGravity(model, KP, KD, PERIOD))
-    builder.Connect(desired_source.get_output_port(), pd.GetInputPort("desired_state"))
-    builder.Connect(plant.get_state_output_port(handles.arm),
-                    pd.GetInputPort("estimated_state"))
-    builder.Connect(pd.GetOutputPort("actuation"), plant.get_actuation_input_port(handles.arm))
-    return pd
-
-
-def applied_tcp_wrench(plant, wrench) -> ExternallyAppliedSpatialForce:
-    F = ExternallyAppliedSpatialForce()
-    F.body_index = plant.GetBodyByName(TOOL_BODY).index()
-    F.p_BoBq_B = plant.GetFrameByName(TCP_FRAME).GetFixedPoseInBodyFrame().translation()
-    F.F_Bq_W = SpatialForce(wrench[:3], wrench[3:])
-    return F
 
 
 @functools.cache

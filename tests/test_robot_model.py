@@ -4,12 +4,11 @@ evaluating its own model."""
 
 import numpy as np
 import pytest
-from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
-from pydrake.multibody.tree import JacobianWrtVariable
 
-from conftest import ARM, random_configuration
+from conftest import (ARM, EVERY_SURFACE, ExactModel, NULLSPACE_JOINT, controller_settings,
+                     random_configuration)
 from hfic_drake import control_laws as law
-from hfic_drake.arm import TCP_FRAME, ArmDynamics, RobotTerms, make_arm_model, reflected_inertia
+from hfic_drake.arm import ArmDynamics, make_arm_model, reflected_inertia
 from hfic_drake.control_laws import DesiredMotion
 from hfic_drake.controllers import HybridForceImpedanceController
 from hfic_drake.observer import MomentumObserverSystem
@@ -18,63 +17,9 @@ from hfic_drake.robot_model import RobotModel
 from hfic_drake.scenario_loader import load_scenario
 from hfic_drake.builder import build_diagram
 from hfic_drake.simulation import run_station
-from hfic_drake.surfaces import SphereGeometry
 from hfic_drake.task_space import compute_task_space, coriolis_x, external_task_forces
-from test_controllers import settings
-from test_task_space import NULLSPACE_JOINT, SURFACES
 
-EVERY_SURFACE = dict(SURFACES, sphere=SphereGeometry([0.55, 0.0, 0.1], 0.15))
 TOLERANCE = 1e-9
-
-
-class ExactModel:
-    """The exact per-system evaluation: C column by column from the bias term by
-    polarization, C e_j = (bias(qdot + e_j) - bias(qdot - e_j)) / 4, and Jdot by forward
-    autodiff of J along qdot."""
-
-    def __init__(self, dynamics: ArmDynamics):
-        self.plant = dynamics.plant
-        self.context = dynamics.create_context()
-        self.plant_ad = self.plant.ToAutoDiffXd()
-        self.context_ad = self.plant_ad.CreateDefaultContext()
-
-    def coriolis_matrix(self, q, qdot):
-        plant, context = self.plant, self.context
-        plant.SetPositions(context, q)
-        C = np.empty((7, 7))
-        for j, e in enumerate(np.eye(7)):
-            plant.SetVelocities(context, qdot + e)
-            plus = plant.CalcBiasTerm(context)
-            plant.SetVelocities(context, qdot - e)
-            C[:, j] = 0.25 * (plus - plant.CalcBiasTerm(context))
-        return C
-
-    def jacobian_derivative(self, q, qdot):
-        plant = self.plant_ad
-        plant.SetPositions(self.context_ad, InitializeAutoDiff(q, qdot.reshape(-1, 1))
-                           .reshape(-1))
-        world = plant.world_frame()
-        J = plant.CalcJacobianSpatialVelocity(
-            self.context_ad, JacobianWrtVariable.kV, plant.GetFrameByName(TCP_FRAME),
-            np.full(3, AutoDiffXd(0.0)), world, world)
-        return ExtractGradient(J.reshape(-1)).reshape(J.shape)
-
-    def terms(self, q, qdot):
-        """(RobotTerms, C) with every term from the exact evaluation."""
-        C = self.coriolis_matrix(q, qdot)
-        plant, context = self.plant, self.context
-        plant.SetPositions(context, q)
-        plant.SetVelocities(context, qdot)
-        tcp, world = plant.GetFrameByName(TCP_FRAME), plant.world_frame()
-        X = plant.CalcRelativeTransform(context, world, tcp)
-        terms = RobotTerms(
-            q=q, qdot=qdot, M=plant.CalcMassMatrix(context), Mdot=C + C.T, C_qdot=C @ qdot,
-            g=-plant.CalcGravityGeneralizedForces(context), p=X.translation(),
-            R=X.rotation().matrix(),
-            J=plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, tcp,
-                                                np.zeros(3), world, world),
-            Jdot=self.jacobian_derivative(q, qdot))
-        return terms, C
 
 
 def assert_close(actual, expected, what):
@@ -118,7 +63,7 @@ def test_shared_terms_equal_the_exact_evaluation(dynamics, rng, name):
                                 v=rng.normal(size=3) * 0.3, w=rng.normal(size=3) * 0.5,
                                 a=rng.normal(size=3), alpha=rng.normal(size=3))
         F_ext = rng.normal(size=7)
-        s = settings()
+        s = controller_settings()
         tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s,
                                    lambda v: dynamics.coriolis_product(context_q, qdot, v))
         tau_exact, _ = law.hybrid_torque(reference, ts_exact, desired, 10.0, F_ext, 0.3, s,

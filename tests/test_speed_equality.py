@@ -6,15 +6,13 @@ import numpy as np
 import pytest
 
 import frozen_laws as frozen
-from conftest import random_configuration
+from conftest import (EVERY_SURFACE, ExactModel, NULLSPACE_JOINT, PERIOD, controller_settings,
+                     random_configuration)
 from hfic_drake import control_laws as law
 from hfic_drake.control_laws import DesiredMotion
 from hfic_drake.controllers import (CartesianImpedanceController, ConventionalController,
                                     ForceLoopGains, HybridForceImpedanceController)
 from hfic_drake.task_space import compute_task_space, external_task_forces
-from test_controllers import PERIOD, settings
-from test_robot_model import EVERY_SURFACE, ExactModel
-from test_task_space import NULLSPACE_JOINT
 
 TOLERANCE = 1e-9
 # Joint 4 (0-based 3) nearly stretched out: cond(J_bar) ~ 1.4e3, and at the second ~ 1.4e4,
@@ -63,7 +61,7 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
     surface = EVERY_SURFACE[name]
     context = dynamics.create_context()
     exact = ExactModel(dynamics)
-    s = settings()
+    s = controller_settings()
     for q, qdot, relative in states(rng):
         terms = dynamics.evaluate(context, q, qdot)
         old = frozen.evaluate(dynamics, dynamics.create_context(), q, qdot)
@@ -118,7 +116,7 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
     surface = EVERY_SURFACE[name]
     model = RobotModel(dynamics, surface, NULLSPACE_JOINT)
     model_context = model.CreateDefaultContext()
-    s = settings()
+    s = controller_settings()
     loop = ForceLoopGains(kp=0.5, ki=20.0, kd=0.01, derivative_cutoff_hz=50.0,
                           integral_limit=5.0, contact_threshold=1.0)
     systems = {"hybrid": HybridForceImpedanceController(dynamics, s, PERIOD),

@@ -3,15 +3,8 @@
 import numpy as np
 import pytest
 
-from conftest import random_configuration
-from hfic_drake.surfaces import CylinderGeometry, PlaneGeometry
+from conftest import NULLSPACE_JOINT, SURFACES, random_configuration
 from hfic_drake.task_space import I_V, X_ROWS, compute_task_space
-
-SURFACES = {
-    "plane": PlaneGeometry([0.55, 0.0, 0.25], np.eye(3)),
-    "cylinder": CylinderGeometry([0.55, 0.0, 0.15], [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0]),
-}
-NULLSPACE_JOINT = 2
 
 
 def task_space_at(dynamics, surface, q, qdot):
