@@ -3,14 +3,17 @@
     python -m hfic_drake.reproduction --tune    # the baselines' PI tuning sweeps (recorded)
     python -m hfic_drake.reproduction --run     # simulate everything, then write the document
     python -m hfic_drake.reproduction --run --only exp2_arc_flat   # one scenario file
+    python -m hfic_drake.reproduction --run --only exp3_sensitivity_hybrid --workers 1
     python -m hfic_drake.reproduction           # rewrite REPRODUCTION.md from stored results
     python -m hfic_drake.reproduction --check   # fail if REPRODUCTION.md is not what they give
 
-`--tune` runs the PI tuning sweeps of `TUNING` into `reproduction/tuning/`; their chosen
-gains are then written by hand into the scenario files (each variant's comment names its
-sweep), and the document shows whether the files carry them. `--run` executes `hfic compare`
-on every experiment scenario, the speed curves of Experiment 3 (`hfic speed-limit`) and those
-of its sensitivity study, storing JSON tables and figures in `reproduction/`. The document is
+`--tune` runs the PI tuning sweeps of `TUNING` into `reproduction/tuning/`, widening a grid
+past any edge its choice lies on (`widened_grid`); their chosen gains are then written by
+hand into the scenario files (each variant's comment names its sweep), and the document shows
+whether the files carry them. `--run` executes `hfic compare` on every experiment scenario,
+the speed curves of Experiment 3 (`hfic speed-limit`) and those of its sensitivity study, for
+the conventional controller and for the hybrid one in the same setups, storing JSON tables
+and figures in `reproduction/`. The document is
 rendered only from those files, and the test suite checks that it matches them, so the
 numbers in it cannot drift from what the commands printed.
 """
@@ -18,19 +21,22 @@ numbers in it cannot drift from what the commands printed.
 import argparse
 import dataclasses as dc
 import json
+import shutil
 import sys
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+from matplotlib.patches import Patch
 
 from .cli import format_comparison
 from .compare import compare, speed_curves, variant_scenario
 from .executor import dask_client
-from .figures import scenario_figure, speed_curves_figure
+from .figures import plt, scenario_figure, speed_curves_figure
 from .resources import diagrams_dir
 from .scenario import load_scenario
-from .speed_study import SpeedCurve, curves_as_dict, format_speed_curves
+from .speed_study import (Onset, SpeedCurve, SpeedRatio, curves_as_dict, format_speed_curves,
+                          speed_ratio)
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "reproduction"
@@ -41,9 +47,14 @@ EXPERIMENTS = ["sim1_circle_flat", "exp1_figure_eight_flat", "exp2_arc_flat",
 SPEED = "exp3_cylinder_fast"
 SPEED_VARIANTS = ("hybrid", "conventional", "conventional_damped", "conventional_pi")
 SPEED_SCALES = (0.5, 0.75, 1.0, 1.1, 1.25)
-# What it takes to lose contact: every variant (one factor changed) of the sensitivity study.
+# What it takes to lose contact: every variant (one factor changed) of the sensitivity study,
+# down to scales slow enough to bracket the onsets of the setups that lose contact early.
 SENSITIVITY = "exp3_sensitivity"
-SENSITIVITY_SCALES = (0.6, 0.8, 1.0, 1.1)
+SENSITIVITY_SCALES = (0.3, 0.45, 0.6, 0.8, 1.0, 1.1)
+# The same setups with Exp. 3's hybrid controller, on a grid that reaches its onsets (on the
+# baseline setup it keeps contact up to scale 1.1 and meets the joint-velocity limit at 1.25).
+SENSITIVITY_HYBRID = f"{SENSITIVITY}_hybrid"
+SENSITIVITY_HYBRID_SCALES = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25)
 # The PI tuning sweeps (diagrams/sweeps/<name>.yaml): scenario file and variant they tune.
 TUNING = {"sim1_conventional_pi_tuning": ("sim1_circle_flat", "conventional_pi"),
           "sim1_hybrid_pi_tuning": ("sim1_circle_flat", "hybrid_pi"),
@@ -61,7 +72,8 @@ REFERENCE_LOGS = ("t", "q", "v", "tau_applied", "normal_force")
 # The names the criteria use for the stored tables.
 TABLES = {"sim1": "sim1_circle_flat", "exp1": "exp1_figure_eight_flat", "exp2": "exp2_arc_flat",
           "exp3": "exp3_cylinder_fast", "exp4": "exp4_cylinder_variable_force",
-          "exp3_speed": f"{SPEED}_speed_curves", "sensitivity": f"{SENSITIVITY}_speed_curves"}
+          "exp3_speed": f"{SPEED}_speed_curves", "sensitivity": f"{SENSITIVITY}_speed_curves",
+          "sensitivity_hybrid": f"{SENSITIVITY_HYBRID}_speed_curves"}
 SEED_LOSS_ONSET = 0.8  # [rad/s] the seed's conventional contact-loss ||qdot|| in Exp. 3
 SEED_HYBRID_TOP = 2.9  # [rad/s] the seed's hybrid ||qdot|| near saturation in Exp. 3
 
@@ -110,26 +122,137 @@ def run_all(results: Path = RESULTS, log=print, workers: int | None = None,
             scenario = load_scenario(diagrams_dir() / f"{SPEED}.yaml")
             _write_curves(speed_curves(scenario, list(SPEED_VARIANTS), list(SPEED_SCALES),
                                        log=log, client=client), SPEED, results, log)
-        if only is None or SENSITIVITY in only:
-            scenario = load_scenario(diagrams_dir() / f"{SENSITIVITY}.yaml")
-            _write_curves(speed_curves(scenario, list(scenario.variants),
-                                       list(SENSITIVITY_SCALES), log=log, client=client),
-                          SENSITIVITY, results, log)
+        for name, scales in ((SENSITIVITY, SENSITIVITY_SCALES),
+                             (SENSITIVITY_HYBRID, SENSITIVITY_HYBRID_SCALES)):
+            if only is None or name in only:
+                scenario = sensitivity_scenario(name)
+                _write_curves(speed_curves(scenario, list(scenario.variants), list(scales),
+                                           log=log, client=client), name, results, log)
+    if (results / f"{SENSITIVITY}_speed_curves.json").is_file() and \
+            (results / f"{SENSITIVITY_HYBRID}_speed_curves.json").is_file():
+        sensitivity_figure(results)
+
+
+def sensitivity_scenario(name: str):
+    """The sensitivity study's scenario: as its file holds it (the conventional controller),
+    or, for SENSITIVITY_HYBRID, with the controller of Exp. 3's `hybrid` variant (the same
+    settings; the study's variants change the setup, never the controller)."""
+    scenario = load_scenario(diagrams_dir() / f"{SENSITIVITY}.yaml")
+    if name == SENSITIVITY:
+        return scenario
+    hybrid = variant_scenario(load_scenario(diagrams_dir() / f"{SPEED}.yaml"), "hybrid")
+    return dc.replace(scenario, controller=hybrid.controller)
 
 
 def tune_all(results: Path = RESULTS, workers: int | None = None, log=print,
              only: list[str] | None = None) -> None:
     """The PI tuning sweeps (of the scenario files `only` names) into
-    `results/tuning/<sweep>/`; prints each one's choice."""
-    from .sweep import load_sweep, run_sweep
+    `results/tuning/<sweep>/`, each grid widened by the edge rule (`widened_grid`) until the
+    choice is interior or at the validator's range limit; prints each one's choice."""
+    from .sweep import run_sweep
 
     with dask_client(workers) as client:
         for name in [n for n, (scenario, _) in TUNING.items()
                      if only is None or scenario in only]:
-            run_sweep(load_sweep(diagrams_dir() / "sweeps" / f"{name}.yaml"),
-                      results / "tuning" / name, client)
-            gains, valid = tuned_gains(results, name)
-            log(f"{name}: {gains}" + ("" if valid else " (no valid run)"))
+            folder = results / "tuning" / name
+            grid = start = {p: sorted(map(float, v))
+                            for p, v in _sweep_file(name)[1]["grid"].items()}
+            if (folder / "sweep.json").is_file():
+                # Resumes from the widest grid already run (the rule only ever adds values),
+                # unless the runs are of another version of the scenario file.
+                stored = tuning_grid(results, name)
+                grid = {p: sorted(set(v) | set(stored.get(p, ()))) for p, v in start.items()}
+                if not _runs_belong(folder, _tuning_sweep(name, grid)):
+                    log(f"{folder}: its runs are of another version of the scenario (or of "
+                        "the sweep file); tuning anew")
+                    shutil.rmtree(folder)
+                    grid = start
+            while True:
+                run_sweep(_tuning_sweep(name, grid), folder, client)
+                gains, valid = tuned_gains(results, name)
+                wider = widened_grid(name, grid, gains)
+                log(f"{name}: {gains}" + ("" if valid else " (no valid run)")
+                    + ("" if wider == grid else f"; on the grid's edge: widened to {wider}"))
+                if wider == grid:
+                    break
+                grid = wider
+
+
+def _runs_belong(folder: Path, sweep) -> bool:
+    """Whether every run stored in `folder` is a point of `sweep` (same resolved scenario)."""
+    planned = {p.key for p in sweep.points}
+    return all(json.loads(path.read_text())["key"] in planned
+               for path in (folder / "runs").glob("*.json"))
+
+
+def _sweep_file(name: str) -> tuple[Path, dict]:
+    import yaml
+
+    path = diagrams_dir() / "sweeps" / f"{name}.yaml"
+    return path, yaml.safe_load(path.read_text())
+
+
+def _tuning_sweep(name: str, grid: dict[str, list[float]]):
+    """The sweep file `name` with its grid replaced by `grid` (its scenario path made
+    absolute), resolved by load_sweep."""
+    import tempfile
+
+    import yaml
+
+    from .sweep import load_sweep
+
+    path, data = _sweep_file(name)
+    data["scenario"] = str((path.parent / data["scenario"]).resolve())
+    data["grid"] = grid
+    with tempfile.TemporaryDirectory() as tmp:
+        widened = Path(tmp) / path.name
+        widened.write_text(yaml.safe_dump(data))
+        return dc.replace(load_sweep(widened), source=str(path))
+
+
+def tuning_grid(results: Path, name: str) -> dict[str, list[float]]:
+    """The grid a stored tuning sweep ran: each parameter's values."""
+    from .sweep import SweepResult
+
+    frame = SweepResult.load(results / "tuning" / name)
+    return {p: sorted(float(v) for v in frame[p].unique())
+            for p in _tuning_parameters(results, name)}
+
+
+def _half_decade_step(value: float, up: bool) -> float | None:
+    """The neighbour of `value` on the tuning grids' sequence 0, ..., 0.3, 1, 3, 10, 30, ...;
+    0 has none (a negative gain is outside every validator range)."""
+    if value <= 0.0:
+        return None
+    exponent = int(np.floor(np.log10(value) + 1e-9))
+    mantissa = round(value / 10.0 ** exponent, 6)
+    if mantissa not in (1.0, 3.0):
+        raise ValueError(f"tuning grid value {value:g} is not on the sequence 1, 3, 10, 30")
+    steps = {(1.0, True): 3.0, (3.0, True): 10.0, (1.0, False): 0.3, (3.0, False): 1.0}
+    return float(f"{steps[mantissa, up] * 10.0 ** exponent:.6g}")
+
+
+def widened_grid(name: str, grid: dict[str, list[float]], chosen: dict[str, float]) -> dict:
+    """The edge rule, the same for every tuning sweep: where the chosen value of a parameter
+    is its grid's smallest or largest value, the grid gains the next value past that edge
+    (`_half_decade_step`) unless the scenario's validator rejects it (its range limit).
+    Returns `grid` unchanged when the choice is interior (or at the limits)."""
+    from .scenario import ScenarioError
+
+    scenario_name, variant = TUNING[name]
+    base = load_scenario(diagrams_dir() / f"{scenario_name}.yaml")
+    wider = {p: list(v) for p, v in grid.items()}
+    for path, values in grid.items():
+        for edge, up in ((min(values), False), (max(values), True)):
+            step = _half_decade_step(edge, up) if chosen[path] == edge else None
+            if step is None:
+                continue
+            try:
+                variant_scenario(base, variant, {path: step})
+            except ScenarioError:
+                continue  # the validator's range limit
+            wider[path] = sorted(wider[path] + [step])
+    return wider
 
 
 def tuned_gains(results: Path, name: str) -> tuple[dict, bool]:
@@ -342,7 +465,9 @@ def claims(t: dict) -> list[Claim]:
                   if cs.loss_onset else
                   "never loses contact inside the robot's envelope on the grid (its "
                   "actuator-limit onset: " + _onset_text(cs.actuator_onset) + ")")
-                  + f", against the seed's {SEED_LOSS_ONSET} rad/s")),
+                  + f", against the seed's {SEED_LOSS_ONSET} rad/s (the setups "
+                  "of the sensitivity study where it does, with both controllers' onsets and "
+                  "their ratio: section What it takes to lose contact)")),
         Claim("Exp. 4 (Fig. 9-10): a desired force varied between 5 and 10 N is tracked on "
               "the curved surface along a complex path",
               ["exp4.hybrid.desired_force_min_N <= 5.0",
@@ -358,76 +483,262 @@ def claims(t: dict) -> list[Claim]:
     ]
 
 
-def _sensitivity_section(tables: dict) -> list[str]:
-    """The conventional onsets per factor, and what of the seed's ratio they reproduce."""
-    sens, speed = tables["sensitivity"], tables["exp3_speed"]
+def stored_curves(name: str, results: Path = RESULTS) -> dict[str, SpeedCurve]:
+    """The speed curves of a stored `<name>_speed_curves.json`, by variant."""
+    return {n: SpeedCurve(n, c["scales"], c["metrics"])
+            for n, c in _load(results, f"{name}_speed_curves")["curves"].items()}
+
+
+@dc.dataclass
+class LikeForLike:
+    """One setup of the sensitivity study run by both controllers."""
+
+    setup: str
+    conventional: SpeedCurve
+    hybrid: SpeedCurve
+
+    def conventional_bound(self) -> bool:
+        """Lost contact already at the slowest scale: its onset is only an upper bound."""
+        return (self.conventional.loss_onset() is not None
+                and self.conventional.kept_up_to() is None)
+
+    def hybrid_onset(self) -> Onset | None:
+        """The hybrid controller's first onset: contact loss or actuator limit."""
+        return self.hybrid.loss_onset() or self.hybrid.actuator_onset()
+
+    def ratio(self) -> SpeedRatio:
+        """speed_ratio (hybrid over conventional), also a lower bound where the
+        conventional onset is an upper bound."""
+        ratio = speed_ratio(self.hybrid, self.conventional)
+        return dc.replace(ratio, lower_bound=ratio.lower_bound or (
+            ratio.value is not None and self.conventional_bound()))
+
+    def scale_ratio(self) -> float | None:
+        """The same ratio in path speed (speed scales): the hybrid controller's peak
+        ||qdot|| is lower than the conventional one's at the same path speed, as it tracks
+        the path more closely."""
+        lost, kept = self.conventional.loss_onset(), self.hybrid.kept_up_to()
+        return None if lost is None or kept is None else kept.speed_scale / lost.speed_scale
+
+
+def like_for_like(results: Path = RESULTS) -> list[LikeForLike]:
+    conventional = stored_curves(SENSITIVITY, results)
+    hybrid = stored_curves(SENSITIVITY_HYBRID, results)
+    return [LikeForLike(n, c, hybrid[n]) for n, c in conventional.items()]
+
+
+def _qdot(o: Onset) -> str:
+    return f"{o.joint_speed_norm_rad_s:.2f} rad/s (scale {o.speed_scale:.2f})"
+
+
+def _ratio_text(row: LikeForLike, value: float | None = None) -> str:
+    """The ||qdot|| ratio (or `value`, a ratio of the same kind) with its bound."""
+    ratio = row.ratio()
+    if ratio.value is None:
+        return "none: the conventional controller keeps contact inside the envelope"
+    if row.hybrid.kept_up_to() is None:
+        return "0: the hybrid controller fails already at its slowest scale"
+    return f"{'>= ' if ratio.lower_bound else ''}{ratio.value if value is None else value:.2f}"
+
+
+def _like_for_like_rows(rows: list[LikeForLike]) -> list[str]:
+    out = ["| setup | conventional: contact-loss onset | hybrid: first onset | hybrid: contact "
+           "kept up to | ratio of ||qdot|| (hybrid kept / conventional lost) | ratio of path "
+           "speeds (scales) |", "|---|---|---|---|---|---|"]
+    for row in rows:
+        lost, first, kept = (row.conventional.loss_onset(), row.hybrid_onset(),
+                             row.hybrid.kept_up_to())
+        if lost is None:
+            conventional = "none inside the envelope"
+        else:
+            conventional = (("<= " if row.conventional_bound() else "") + _qdot(lost)
+                            + (" (lost at the slowest scale)" if row.conventional_bound()
+                               else ""))
+        hybrid = ("none on the grid" if first is None else
+                  ("contact loss" if first.what == "contact loss" else
+                   f"actuator limit ({first.what})") + f" at {_qdot(first)}")
+        out.append(f"| {row.setup} | {conventional} | {hybrid} | "
+                   f"{'-' if kept is None else _qdot(kept)} | {_ratio_text(row)} | "
+                   + ("-" if row.scale_ratio() is None else
+                      _ratio_text(row, row.scale_ratio())) + " |")
+    return out
+
+
+def _ratio_statement(rows: list[LikeForLike]) -> str:
+    """Which part of the seed's ratio the study reproduces, from its numbers."""
+    seed = SEED_HYBRID_TOP / SEED_LOSS_ONSET
+    lost = [r for r in rows if r.conventional.loss_onset() is not None]
+    if not lost:
+        return (f"In none of the {len(rows)} setups does the conventional controller lose "
+                f"contact inside the robot's envelope: each factor alone leaves its onset "
+                f"above the joint speeds the arm can reach on this path, so neither the "
+                f"seed's onset at {SEED_LOSS_ONSET} rad/s nor its {seed:.1f}x ratio is "
+                f"reproduced.")
+    lowest = min(lost, key=lambda r: r.conventional.loss_onset().joint_speed_norm_rad_s)
+    text = (f"Inside the robot's envelope the conventional controller loses contact in "
+            f"{len(lost)} of {len(rows)} setups ({', '.join(r.setup for r in lost)}); its "
+            f"lowest onset is {'at or below ' if lowest.conventional_bound() else ''}"
+            f"{lowest.conventional.loss_onset().joint_speed_norm_rad_s:.2f} rad/s "
+            f"({lowest.setup}), against the seed's {SEED_LOSS_ONSET} rad/s. In those setups "
+            f"the ||qdot|| ratio is " + ", ".join(f"{_ratio_text(r)} ({r.setup})" for r in lost)
+            + f" (the seed: {seed:.1f}); the hybrid controller's first onset there is ")
+    kinds = {}
+    for r in lost:
+        first = r.hybrid_onset()
+        kind = ("none on the grid" if first is None else "contact loss"
+                if first.what == "contact loss" else "the actuator limit")
+        kinds.setdefault(kind, []).append(r.setup)
+    text += "; ".join(f"{k} in {', '.join(v)}" for k, v in kinds.items()) + ". "
+    beyond = [r.setup for r in lost if (r.ratio().value or 0.0) > 1.0]
+    # A lower bound at or below 1: the hybrid controller never lost contact, but stopped
+    # (actuator limit, or the grid's end) at a lower ||qdot|| than the conventional onset.
+    open_ = [r.setup for r in lost if r.setup not in beyond and r.ratio().lower_bound]
+    short = [r.setup for r in lost if r.setup not in beyond and r.setup not in open_]
+    ratios = [r.ratio().value for r in lost if r.ratio().value is not None]
+    baseline = next((r for r in rows if r.setup == "baseline"), None)
+    text += (f"Of the seed's {seed:.1f}x we reproduce "
+             + (f"that the hybrid controller keeps contact at higher joint speeds than the "
+                f"conventional one where the neglected coupling makes the latter lose it "
+                f"({', '.join(beyond)})" if beyond else "nothing: in no setup does the "
+                "hybrid controller keep contact beyond the conventional onset")
+             + (f"; in {', '.join(open_)} the ||qdot|| ratio is a lower bound of at most 1 "
+                f"(the hybrid controller never lost contact, but met the actuator limit or "
+                f"the grid's end at a lower ||qdot||: at the same path speed its ||qdot|| is "
+                f"lower, see the ratio of path speeds)" if open_ else "")
+             + (f"; in {', '.join(short)} the hybrid controller loses contact first"
+                if short else "")
+             + "; we do not reproduce "
+             + (f"a conventional onset near {SEED_LOSS_ONSET} rad/s on the Exp. 3 setup "
+                f"itself (ours keeps contact there up to its actuator limit)"
+                if baseline is not None and baseline.conventional.loss_onset() is None
+                else f"a conventional onset as low as {SEED_LOSS_ONSET} rad/s")
+             + (f", nor a ratio as large as {seed:.1f} (ours at most "
+                f"{max(ratios):.2f})" if ratios and max(ratios) < seed else "")
+             + ".")
+    return text
+
+
+def _sensitivity_section(tables: dict, results: Path) -> list[str]:
+    """The conventional onsets per factor, both controllers in the same setups, and what of
+    the seed's ratio they reproduce."""
+    sens = tables["sensitivity"]
     rows = ["| factor (variant of `diagrams/exp3_sensitivity.yaml`) | contact-loss onset | "
             "actuator-limit onset | contact kept up to |", "|---|---|---|---|"]
-    onsets, below = {}, set()
     for name, curve in vars(sens.curves).items():
         # Lost already at the grid's slowest scale: the onset may lie below it.
         first = curve.loss_onset is not None and curve.kept_up_to is None
-        if first:
-            below.add(name)
         rows.append(f"| {name} | {'at or below ' if first else ''}"
                     f"{_onset_text(curve.loss_onset)} | "
-                    f"{_onset_text(curve.actuator_onset)} | {_onset_text(curve.kept_up_to)} |"
-                    .replace("||qdot||", "\\|\\|qdot\\|\\|"))
-        if curve.loss_onset is not None:
-            onsets[name] = curve.loss_onset.joint_speed_norm_rad_s
-    hybrid_top = speed.curves.hybrid.kept_up_to
-    if onsets:
-        lowest = min(onsets, key=onsets.get)
-        found = (f"Inside the robot's envelope the conventional controller loses contact in "
-                 f"{len(onsets)} of {len(vars(sens.curves))} setups; the lowest onset is "
-                 + (f"at or below {onsets[lowest]:.2f} rad/s ({lowest}): it lost contact "
-                    f"already at the grid's slowest scale, so where between 0 and that its "
-                    f"onset lies is not measured here (setups lost at the slowest scale: "
-                    f"{', '.join(sorted(below))})" if lowest in below else
-                    f"{onsets[lowest]:.2f} rad/s ({lowest})")
-                 + f"; the seed's onset is {SEED_LOSS_ONSET} rad/s.")
-        if hybrid_top is not None:
-            found += (f" If the hybrid controller kept contact up to its Exp. 3 value "
-                      f"({hybrid_top.joint_speed_norm_rad_s:.2f} rad/s) in that setup too (not "
-                      f"run here), the ratio would be at least "
-                      f"{hybrid_top.joint_speed_norm_rad_s / onsets[lowest]:.2f} (seed: "
-                      f"{SEED_HYBRID_TOP / SEED_LOSS_ONSET:.1f}).")
-    else:
-        found = (f"In none of the {len(vars(sens.curves))} setups does the conventional "
-                 f"controller lose contact inside the robot's envelope: each factor alone "
-                 f"leaves the onset above the joint speeds the arm can reach on this path, "
-                 f"so the seed's onset at {SEED_LOSS_ONSET} rad/s (and its "
-                 f"{SEED_HYBRID_TOP / SEED_LOSS_ONSET:.1f}x ratio) is not reproduced.")
+                    f"{_onset_text(curve.actuator_onset)} | {_onset_text(curve.kept_up_to)} |")
+    both = like_for_like(results)
+    scales = ",".join(f"{x:g}" for x in SENSITIVITY_SCALES)
+    hybrid_scales = ",".join(f"{x:g}" for x in SENSITIVITY_HYBRID_SCALES)
     return ["## What it takes to lose contact at 0.8 rad/s", "",
             "Exp. 3's conventional controller (literal eq. (5)) with one factor of the setup "
-            "changed per row, each on the speed scales "
-            + ", ".join(f"{x:g}" for x in SENSITIVITY_SCALES)
-            + f" (`hfic speed-limit diagrams/{SENSITIVITY}.yaml --scales "
-            + ",".join(f"{x:g}" for x in SENSITIVITY_SCALES) + "`; figure "
+            f"changed per row, each on the speed scales {scales.replace(',', ', ')} (`hfic "
+            f"speed-limit diagrams/{SENSITIVITY}.yaml --scales {scales}`; figure "
             f"`reproduction/{SENSITIVITY}_speed_curves.png`). An onset is the first scale "
             "where it happens; a loss outside the robot's envelope does not count.", "",
-            *rows, "", found, ""]
+            *[r.replace("||qdot||", "\\|\\|qdot\\|\\|") for r in rows], "",
+            "### Both controllers in the same setups", "",
+            "The same setups with the controller of Exp. 3's `hybrid` variant (the same "
+            f"settings), on the speed scales {hybrid_scales.replace(',', ', ')} "
+            f"(`python -m hfic_drake.reproduction --run --only {SENSITIVITY_HYBRID}`; its "
+            f"curves `reproduction/{SENSITIVITY_HYBRID}_speed_curves.png`, both controllers' "
+            f"onsets `reproduction/{SENSITIVITY}_onsets.png`). Joint speeds are the peak "
+            "||qdot|| of the path phase. The ratio is the joint speed the hybrid controller "
+            "keeps contact up to over the conventional contact-loss onset; it is a lower bound "
+            "(>=) where the hybrid controller never loses contact inside the envelope or the "
+            "conventional onset is only an upper bound.", "",
+            *[r.replace("||qdot||", "\\|\\|qdot\\|\\|")
+              for r in _like_for_like_rows(both)], "",
+            _ratio_statement(both), ""]
+
+
+def sensitivity_figure(results: Path = RESULTS) -> Path:
+    """`<SENSITIVITY>_onsets.png`: per setup, both controllers' onsets and contact-kept
+    joint speeds (the seed's values as lines), and the ratio."""
+    rows = like_for_like(results)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(11, 8), constrained_layout=True,
+                                      sharex=True)
+    x = np.arange(len(rows))
+    labelled = set()
+    for controller, color, dx in (("conventional", "tab:red", -0.12),
+                                   ("hybrid", "tab:blue", 0.12)):
+        for i, row in enumerate(rows):
+            curve = getattr(row, controller)
+            bound = controller == "conventional" and row.conventional_bound()
+            for onset, marker, label in (
+                    (curve.loss_onset(), "v" if bound else "o",
+                     f"{controller}: contact-loss onset" + (" (v: at or below)" if bound
+                                                            else "")),
+                    (curve.actuator_onset(), "x", f"{controller}: actuator-limit onset"),
+                    (curve.kept_up_to(), "s", f"{controller}: contact kept up to")):
+                if onset is not None:
+                    top.plot(i + dx, onset.joint_speed_norm_rad_s, marker, color=color,
+                             mfc="none" if marker == "s" else color, ms=8,
+                             label=None if label in labelled else label)
+                    labelled.add(label)
+    top.axhline(SEED_LOSS_ONSET, color="tab:red", ls="--", lw=1,
+                label=f"seed: conventional loses contact ({SEED_LOSS_ONSET} rad/s)")
+    top.axhline(SEED_HYBRID_TOP, color="tab:blue", ls="--", lw=1,
+                label=f"seed: hybrid near saturation ({SEED_HYBRID_TOP} rad/s)")
+    top.set_ylabel("peak ||qdot|| [rad/s]")
+    top.set_ylim(bottom=0.0)
+    top.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    values = [r.ratio() for r in rows]
+    heights = [v.value if v.value is not None else 0.0 for v in values]
+    bars = bottom.bar(x, heights, color="tab:purple", alpha=0.7)
+    for bar, ratio in zip(bars, values):
+        if ratio.lower_bound:
+            bar.set_hatch("//")
+        note = ("no conventional\nloss" if ratio.value is None else
+                "hybrid lost at\nits slowest scale" if ratio.value == 0.0 else "")
+        bottom.text(bar.get_x() + bar.get_width() / 2, 0.05, note, ha="center", fontsize=6)
+    seed_line = bottom.axhline(SEED_HYBRID_TOP / SEED_LOSS_ONSET, color="k", ls="--", lw=1)
+    bottom.axhline(1.0, color="k", lw=0.8)
+    bottom.legend([seed_line, Patch(color="tab:purple", alpha=0.7, hatch="//")],
+                  [f"seed: {SEED_HYBRID_TOP / SEED_LOSS_ONSET:.1f}", "lower bound (hatched)"],
+                  fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    bottom.set_ylabel("ratio of ||qdot|| [-]\n(hybrid kept / conventional lost)")
+    bottom.set_xticks(x, [r.setup for r in rows], rotation=20)
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{SENSITIVITY}: both controllers in the same setups")
+    path = results / f"{SENSITIVITY}_onsets.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _tuning_section(results: Path) -> list[str]:
     lines = ["## Tuning of the force loops", "",
-             "Each PI is tuned by a recorded sweep over the same grid for both controllers "
+             "Each PI is tuned by a recorded sweep, by the same procedure for both controllers "
              "(the same tuning budget); the choice is the valid run (no contact-loss phase, "
              "inside the envelope) with the lowest force RMS error, or, where no run is "
              "valid, the run without contact loss (else any run) with the lowest error "
-             "(`python -m hfic_drake.reproduction --tune`, tables in `reproduction/tuning/`).",
-             "", "| sweep | tunes | chosen | in the scenario file |", "|---|---|---|---|"]
+             "(`python -m hfic_drake.reproduction --tune`, tables in `reproduction/tuning/`). "
+             "The edge rule, the same for every sweep: where a chosen gain is the largest "
+             "(smallest) value of its grid, the grid is widened by the next value of the "
+             "sequence 0, 0.1, 0.3, 1, 3, 10, 30, ... past that edge and the choice is made "
+             "again, until it is interior or the next value is outside the range the "
+             "scenario validator allows for that gain (a gain of 0 is such a limit: gains "
+             "are not negative). Both controllers start from the same grid.", "",
+             "| sweep | tunes | grid run (after the edge rule) | chosen | in the scenario "
+             "file |", "|---|---|---|---|---|"]
     for name, (scenario, variant) in TUNING.items():
         if not (results / "tuning" / name / "sweep.json").is_file():
-            lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | not run "
-                         "yet | - |")
+            lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | - | not "
+                         "run yet | - |")
             continue
         chosen, valid = tuned_gains(results, name)
         held = scenario_gains(name, results)
+        grid = "; ".join(f"{p.rsplit('.', 1)[-1]} " + ", ".join(f"{v:g}" for v in values)
+                         for p, values in tuning_grid(results, name).items())
         text = (", ".join(f"{p} = {v:g}" for p, v in chosen.items())
                 + ("" if valid else " (no valid run; see the rule above)"))
-        lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | {text} | "
-                     f"{'yes' if chosen == held else '**no**: ' + str(held)} |")
+        lines.append(f"| `diagrams/sweeps/{name}.yaml` | {scenario}: {variant} | {grid} | "
+                     f"{text} | {'yes' if chosen == held else '**no**: ' + str(held)} |")
     return lines + [""]
 
 
@@ -471,12 +782,10 @@ def render(results: Path = RESULTS) -> str:
             reasons.append(f"- {claim.claim.split(':')[0]}: {claim.reason(tables)}")
     if reasons:
         lines += ["", "## Where a claim does not hold", ""] + reasons
-    curves = {n: SpeedCurve(n, c["scales"], c["metrics"]) for n, c in
-              _load(results, f"{SPEED}_speed_curves")["curves"].items()}
     lines += ["", f"## Speed curves of {SPEED}", "",
               f"Figure: `reproduction/{SPEED}_speed_curves.png`.", "", "```",
-              format_speed_curves(curves), "```", ""]
-    lines += _sensitivity_section(tables)
+              format_speed_curves(stored_curves(SPEED, results)), "```", ""]
+    lines += _sensitivity_section(tables, results)
     lines += _tuning_section(results)
     lines += ["## Tables", ""]
     for name in EXPERIMENTS:
@@ -517,12 +826,14 @@ def main(argv=None) -> int:
                         help="Dask worker processes (default: the number of cores)")
     parser.add_argument("--only", default=None,
                         help="with --tune / --run: comma-separated scenario file stems "
-                        "(e.g. exp2_arc_flat,exp3_sensitivity); default: all")
+                        "(e.g. exp2_arc_flat,exp3_sensitivity), or exp3_sensitivity_hybrid "
+                        "(the hybrid controller in the sensitivity study's setups); "
+                        "default: all")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if REPRODUCTION.md differs from the stored results")
     args = parser.parse_args(argv)
     only = None if args.only is None else [n.strip() for n in args.only.split(",")]
-    known = set(EXPERIMENTS) | {SPEED, SENSITIVITY}
+    known = set(EXPERIMENTS) | {SPEED, SENSITIVITY, SENSITIVITY_HYBRID}
     if only is not None and not set(only) <= known:
         parser.error(f"--only: unknown {sorted(set(only) - known)}; known: {sorted(known)}")
     if args.tune:

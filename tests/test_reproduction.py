@@ -66,3 +66,41 @@ def test_a_short_resimulation_matches_the_stored_result_bit_for_bit(tmp_path):
     stored = np.load(reproduction.RESULTS / f"{name}_{variant}_{duration}s.npz")
     for name in reproduction.REFERENCE_LOGS:
         assert np.array_equal(getattr(result, name), stored[name]), name
+
+
+def test_every_tuning_choice_is_interior_or_at_the_validators_limit():
+    """The edge rule holds for every stored tuning sweep: widening its grid once more would
+    add nothing."""
+    for name in reproduction.TUNING:
+        grid = reproduction.tuning_grid(reproduction.RESULTS, name)
+        chosen, _ = reproduction.tuned_gains(reproduction.RESULTS, name)
+        assert reproduction.widened_grid(name, grid, chosen) == grid, name
+
+
+def test_the_edge_rule_widens_past_an_edge_up_to_the_validators_limit():
+    kp, ki = "controller.force_pi.kp", "controller.force_pi.ki"
+    grid = {kp: [0.0, 0.3, 1.0, 3.0], ki: [0.0, 10.0, 30.0, 100.0]}
+    widened = reproduction.widened_grid("sim1_hybrid_pi_tuning", grid, {kp: 3.0, ki: 0.0})
+    assert widened == {kp: [0.0, 0.3, 1.0, 3.0, 10.0], ki: grid[ki]}
+    # 30 and 3000 lie outside the validator's ranges (kp <= 10, ki <= 1000).
+    top = {kp: [1.0, 3.0, 10.0], ki: [100.0, 300.0, 1000.0]}
+    assert reproduction.widened_grid("sim1_hybrid_pi_tuning", top, {kp: 10.0, ki: 1000.0}) \
+        == top
+    assert reproduction.widened_grid("sim1_hybrid_pi_tuning", top, {kp: 1.0, ki: 100.0}) \
+        == {kp: [0.3, 1.0, 3.0, 10.0], ki: [30.0, 100.0, 300.0, 1000.0]}
+
+
+def test_the_sensitivity_setups_run_exp3s_own_controllers():
+    """Both controllers of the like-for-like ratio: on the baseline setup, the sensitivity
+    study's runs are Exp. 3's `conventional` and `hybrid` variants exactly."""
+    import dataclasses as dc
+
+    from hfic_drake.compare import variant_scenario
+    from hfic_drake.scenario import dump_scenario
+
+    exp3 = load_scenario(diagrams_dir() / f"{reproduction.SPEED}.yaml")
+    for study, variant in ((reproduction.SENSITIVITY, "conventional"),
+                           (reproduction.SENSITIVITY_HYBRID, "hybrid")):
+        setup = variant_scenario(reproduction.sensitivity_scenario(study), "baseline")
+        assert dump_scenario(dc.replace(setup, variants={})) == \
+            dump_scenario(dc.replace(variant_scenario(exp3, variant), variants={})), study
