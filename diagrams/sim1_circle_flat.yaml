@@ -28,10 +28,10 @@ variants:
   conventional: "controller: !Conventional {}"
   # The same, with its spring-free normal direction damped like a translational one.
   conventional_damped: "controller: !Conventional {normal_damping_stiffness: 1500.0}"
-  # Eq. (6): the damped form with a force PI, gains chosen by diagrams/sweeps/sim1_conventional_pi_tuning.yaml.
-  conventional_pi: "controller: !Conventional {kp: 3.0, ki: 100.0, normal_damping_stiffness: 1500.0}"
-  # Eq. (20), gains chosen by diagrams/sweeps/sim1_hybrid_pi_tuning.yaml.
-  hybrid_pi: "controller: !HybridForceImpedance {force_pi: {kp: 3.0, ki: 100.0}}"
+  # Eq. (6): the damped form with a force PI, gains chosen by diagrams/sweeps/sim1_conventional_pi_tuning.yaml (grid widened by the edge rule; ki at the validator's limit).
+  conventional_pi: "controller: !Conventional {kp: 3.0, ki: 1000.0, normal_damping_stiffness: 1500.0}"
+  # Eq. (20), gains chosen by diagrams/sweeps/sim1_hybrid_pi_tuning.yaml (grid widened by the edge rule; both gains at the validator's limits).
+  hybrid_pi: "controller: !HybridForceImpedance {force_pi: {kp: 10.0, ki: 1000.0}}"
   hybrid_no_velocity_term: "controller: !HybridForceImpedance {velocity_coupling: false}"
   # Decoupling: the hybrid force error should not change with the free directions' impedance
   # (K_x doubled) or with the speed of the motion (half the speed: one revolution instead

@@ -206,7 +206,7 @@ def _tuning_sweep(name: str, grid: dict[str, list[float]]):
     data["grid"] = grid
     with tempfile.TemporaryDirectory() as tmp:
         widened = Path(tmp) / path.name
-        widened.write_text(yaml.safe_dump(data))
+        widened.write_text(yaml.safe_dump(data, sort_keys=False))
         return dc.replace(load_sweep(widened), source=str(path))
 
 
