@@ -189,6 +189,9 @@ def load_sweep(path, duration: float | None = None) -> Sweep:
             shown = ", ".join(f"{k}={v:g}" for k, v in params.items())
             scenario = variant_scenario(base, variant, {**params, **fixed},
                                         f"{source}: variant '{variant}', point {shown}")
+            # A run's key is what it simulates: the other variants' texts do not change it
+            # (so writing tuned gains into a variant leaves the stored runs of the others).
+            scenario.variants = {}
             text = dump_scenario(scenario)
             points.append(Point(len(points), variant, params, text, run_key(text, variant)))
     keys = [p.key for p in points]
