@@ -23,7 +23,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py
 
-# Re-simulates Section IV (about 20 minutes) and rewrites REPRODUCTION.md.
+# Re-simulates Section IV (about 30 minutes on 2 cores) and rewrites REPRODUCTION.md.
 reproduce: $(STAMP)
 	$(BIN)/python -m hfic_drake.reproduction --run
 

@@ -214,9 +214,9 @@ def _ratio(text: str | None, names: list[str]) -> tuple[str, str]:
 
 def _speed_limit(args) -> int:
     from .compare import speed_curves, variant_scenario
-    from .figures import speed_curves_figure
     from .preflight import check_models
-    from .speed_study import curves_as_dict, format_speed_curves
+    from .report import save_speed_curves
+    from .speed_study import format_speed_curves
 
     scales = _scales(args.scales)
     scenario = _load(args)
@@ -229,15 +229,13 @@ def _speed_limit(args) -> int:
     with _parallel(args) as (client, stop):
         curves = speed_curves(scenario, names, scales, client=client, stop=stop)
     print(format_speed_curves(curves))
-    out = curves_as_dict(curves, faster, slower)
+    stem = Path(args.scenario).stem
+    figure = Path(args.out) / f"{stem}_speed_curves.png"
+    out = save_speed_curves(curves, f"{stem}: speed curves", figure, args.json, faster, slower)
     if "ratio" in out:
         print(f"joint-speed ratio {faster} / {slower}: {out['ratio']['text']}")
-    stem = Path(args.scenario).stem
-    figure = speed_curves_figure(curves, f"{stem}: speed curves",
-                                 Path(args.out) / f"{stem}_speed_curves.png")
     print(f"wrote the figure to {figure}")
     if args.json:
-        _write(args.json, json.dumps(out, indent=2) + "\n")
         print(f"wrote the curves to {args.json}")
     return 0
 

@@ -1,5 +1,9 @@
-"""Text tables of runs: the summary of one run and the comparison of several, as `hfic run`,
-`hfic compare` and REPRODUCTION.md print them."""
+"""What the commands report: the summary of one run and the comparison of several (text
+tables, as `hfic run`, `hfic compare` and REPRODUCTION.md print them), and the files of a
+speed study (`hfic speed-limit`, reproduction.py)."""
+
+import json
+from pathlib import Path
 
 from .metrics import ENVELOPE_MARK
 
@@ -61,3 +65,20 @@ def format_comparison(table: dict[str, dict]) -> str:
     lines += [f"  {ENVELOPE_MARK} {n}: left the robot's envelope ({why}); not a valid run"
               for n, why in flagged.items()]
     return "\n".join(lines)
+
+
+def save_speed_curves(curves: dict, title: str, figure: Path, json_path: Path | None,
+                      faster: str = "hybrid", slower: str = "conventional") -> dict:
+    """Writes the figure of speed curves (variant -> speed_study.SpeedCurve) and, if
+    `json_path` is given, their JSON (`curves_as_dict`, with the joint-speed ratio of
+    `faster` over `slower`); returns that dict."""
+    from .figures import speed_curves_figure  # (matplotlib only when a study is written)
+    from .speed_study import curves_as_dict
+
+    out = curves_as_dict(curves, faster, slower)
+    speed_curves_figure(curves, title, figure)
+    if json_path is not None:
+        json_path = Path(json_path)
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(out, indent=2) + "\n")
+    return out

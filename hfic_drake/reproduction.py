@@ -29,14 +29,13 @@ from types import SimpleNamespace
 import numpy as np
 from matplotlib.patches import Patch
 
-from .report import format_comparison
+from .report import format_comparison, save_speed_curves
 from .compare import compare, speed_curves, variant_scenario
 from .executor import dask_client
-from .figures import plt, scenario_figure, speed_curves_figure
+from .figures import plt, scenario_figure
 from .resources import diagrams_dir
 from .scenario_loader import load_scenario
-from .speed_study import (Onset, SpeedCurve, SpeedRatio, curves_as_dict, format_speed_curves,
-                          speed_ratio)
+from .speed_study import Onset, SpeedCurve, SpeedRatio, format_speed_curves, speed_ratio
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "reproduction"
@@ -96,9 +95,8 @@ def store_reference_run(results: Path = RESULTS) -> Path:
 
 
 def _write_curves(curves: dict[str, SpeedCurve], name: str, results: Path, log) -> None:
-    (results / f"{name}_speed_curves.json").write_text(
-        json.dumps(curves_as_dict(curves), indent=2) + "\n")
-    speed_curves_figure(curves, f"{name}: speed curves", results / f"{name}_speed_curves.png")
+    save_speed_curves(curves, f"{name}: speed curves", results / f"{name}_speed_curves.png",
+                      results / f"{name}_speed_curves.json")
     log(format_speed_curves(curves))
 
 
