@@ -141,5 +141,8 @@ def speed_curves_figure(curves: dict, title: str, path) -> Path:
     for ax in axes.flat:
         ax.set_xlabel("speed scale")
         ax.grid(alpha=0.3)
-    axes.flat[0].legend(fontsize=7, loc="best")
+    # One legend for all panels, below them: with many variants it would cover a panel.
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize=7,
+               ncol=min(4, max(1, len(curves))))
     return _save(fig, title, path)

@@ -85,6 +85,11 @@ class SpeedCurve:
                 "kept_up_to": plain(self.kept_up_to())}
 
 
+def curves_from_dict(data: dict) -> dict[str, SpeedCurve]:
+    """The curves of a `curves_as_dict` object (e.g. a stored `--json`), to plot them again."""
+    return {n: SpeedCurve(n, c["scales"], c["metrics"]) for n, c in data["curves"].items()}
+
+
 @dc.dataclass
 class SpeedRatio:
     """`faster` keeps contact up to `value` times the joint-velocity norm at which `slower`

@@ -2,7 +2,8 @@
 
 import pytest
 
-from hfic_drake.speed_study import SpeedCurve, format_speed_curves, speed_ratio
+from hfic_drake.speed_study import (SpeedCurve, curves_as_dict, curves_from_dict,
+                                    format_speed_curves, speed_ratio)
 
 
 def run(qdot, losses=0, violation=""):
@@ -70,8 +71,12 @@ def test_bad_curves_are_rejected_and_the_table_names_both_onsets():
     assert "(joint velocity)" in text
 
 
-def test_the_speed_curves_figure_is_drawn(tmp_path):
-    from hfic_drake.figures import speed_curves_figure
+def test_the_speed_curves_figure_is_drawn(tmp_path, monkeypatch):
+    from hfic_drake import figures
+
+    saved = []
+    save = figures._save
+    monkeypatch.setattr(figures, "_save", lambda fig, *a: saved.append(fig) or save(fig, *a))
 
     curves = {"conventional": SpeedCurve("conventional", SCALES, [
         run(0.4), run(0.8, 2), run(1.2, 3), run(1.6, 0, "joint velocity")]),
@@ -79,8 +84,23 @@ def test_the_speed_curves_figure_is_drawn(tmp_path):
     for c in curves.values():
         for m in c.metrics:
             m["max_lift_off_m"] = 0.0
-    path = speed_curves_figure(curves, "test", tmp_path / "curves.png")
+    path = figures.speed_curves_figure(curves, "test", tmp_path / "curves.png")
     assert path.stat().st_size > 20_000
+    # One legend, below the panels: it covers none of them.
+    (fig,) = saved
+    (legend,) = fig.legends
+    box = legend.get_window_extent()
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    assert all(box.y1 <= ax.get_window_extent().y0 for ax in fig.axes)
+
+
+def test_stored_curves_read_back_with_their_onsets():
+    curves = {"conventional": SpeedCurve("conventional", SCALES, [
+        run(0.4), run(0.8, 2), run(1.2, 3), run(1.6, 0, "joint velocity")])}
+    stored = curves_as_dict(curves)
+    again = curves_from_dict(stored)
+    assert again["conventional"] == curves["conventional"]
+    assert curves_as_dict(again) == stored
 
 
 @pytest.mark.parametrize("scale", [0.4, 0.75, 1.0, 1.5])
