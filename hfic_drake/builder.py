@@ -20,6 +20,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet, MeshcatVisualizer,
                               ProximityProperties, RoleAssign, Sphere)
+from pydrake.math import RigidTransform
 from pydrake.multibody.meshcat import ContactVisualizer
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
@@ -217,6 +218,9 @@ class Scene:
     scene_graph: object
     arm: ArmHandles
     surface: SurfaceGeometry  # the constraint geometry of the surface model
+    tool: object  # the tool's body
+    X_BT: RigidTransform  # the TCP in the tool's body frame
+    pad: PadGeometry  # the tool's contact sphere
 
 
 def drake_plant_config(scenario: sc.Scenario) -> MultibodyPlantConfig:
@@ -237,15 +241,17 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
                       0.0 if flexible else robot.motor_inertia_scale, scene_graph)
     surface_instance, surface_geometry = _add_surface(plant, scene_graph, scenario.surface)
     _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
-    _apply_pad_properties(plant, scene_graph, plant.GetBodyByName(TOOL_BODY, handles.tool),
-                          robot)
+    tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
+    _apply_pad_properties(plant, scene_graph, tool, robot)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
     X_WB = scenario.surface.X_WS.GetDeterministicValue()  # the surface body's frame
     X_WG = X_WB @ inspector.GetPoseInFrame(surface_geometry)
+    X_BT = plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()
     return Scene(plant=plant, scene_graph=scene_graph, arm=handles,
                  surface=surface_from_shape(inspector.GetShape(surface_geometry), X_WG,
-                                            X_WB.rotation().matrix()))
+                                            X_WB.rotation().matrix()),
+                 tool=tool, X_BT=X_BT, pad=_pad_geometry(plant, scene_graph, tool, X_BT))
 
 
 @dc.dataclass
@@ -253,7 +259,6 @@ class Plan:
     """What the controllers know before the run: their model of the arm, the desired motion
     and force, and the initial joint angles (with the gravity torque that holds them)."""
 
-    model_plant: MultibodyPlant
     dynamics: ArmDynamics
     trajectory: DesiredTrajectory
     force_profile: ForceProfile
@@ -273,8 +278,8 @@ def make_plan(scenario: sc.Scenario, surface: SurfaceGeometry) -> Plan:
     context = model_plant.CreateDefaultContext()
     model_plant.SetPositions(context, q0)
     g0 = -model_plant.CalcGravityGeneralizedForces(context)
-    return Plan(model_plant=model_plant, dynamics=dynamics, trajectory=trajectory,
-                force_profile=force_profile, q0=q0, g0=g0)
+    return Plan(dynamics=dynamics, trajectory=trajectory, force_profile=force_profile, q0=q0,
+                g0=g0)
 
 
 @dc.dataclass
@@ -295,7 +300,6 @@ def add_sources(builder: DiagramBuilder, plan: Plan) -> SourcePorts:
 @dc.dataclass
 class SensingPorts:
     state: OutputPort  # the plant's true arm state [q; qdot]
-    measured_state: OutputPort  # what the controllers read (sampled and held, with noise)
     contact_wrench: OutputPort  # the true wrench on the tool at the TCP (6)
     robot_model: RobotModel  # the shared model evaluation of every tick
 
@@ -304,10 +308,8 @@ def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, pl
                 settings: ImpedanceSettings) -> SensingPorts:
     """The true contact wrench, the joint state sensor and the controllers' shared model."""
     plant, handles = scene.plant, scene.arm
-    tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
-    X_BT = plant.GetFrameByName(TCP_FRAME, handles.tool).GetFixedPoseInBodyFrame()
     contact = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
-        tool.index(), plant.GetCollisionGeometriesForBody(tool), X_BT))
+        scene.tool.index(), plant.GetCollisionGeometriesForBody(scene.tool), scene.X_BT))
     builder.Connect(plant.get_contact_results_output_port(),
                     contact.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), contact.GetInputPort("body_poses"))
@@ -329,8 +331,8 @@ def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, pl
         max_condition=scenario.max_jbar_condition,
         stop_on_singularity=scenario.stop_on_singularity))
     builder.Connect(measured_state, robot_model.GetInputPort("estimated_state"))
-    return SensingPorts(state=state, measured_state=measured_state,
-                   contact_wrench=contact.get_output_port(), robot_model=robot_model)
+    return SensingPorts(state=state, contact_wrench=contact.get_output_port(),
+                        robot_model=robot_model)
 
 
 @dc.dataclass
@@ -530,10 +532,8 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
 
     diagram = builder.Build()
     diagram.set_name("hfic_" + type(scenario.controller).__name__)
-    tool = scene.plant.GetBodyByName(TOOL_BODY, scene.arm.tool)
-    X_BT = scene.plant.GetFrameByName(TCP_FRAME, scene.arm.tool).GetFixedPoseInBodyFrame()
     return Station(scenario=scenario, diagram=diagram, plant=scene.plant,
                    controller=control.controller, dynamics=plan.dynamics,
                    surface=scene.surface, trajectory=plan.trajectory,
                    force_profile=plan.force_profile, q0=plan.q0, loggers=loggers,
-                   limits=limits, pad=_pad_geometry(scene.plant, scene.scene_graph, tool, X_BT))
+                   limits=limits, pad=scene.pad)
