@@ -35,7 +35,8 @@ from .executor import dask_client
 from .figures import plt, scenario_figure
 from .resources import diagrams_dir
 from .scenario_loader import load_scenario
-from .speed_study import Onset, SpeedCurve, SpeedRatio, format_speed_curves, speed_ratio
+from .speed_study import (Onset, SpeedCurve, SpeedRatio, curves_from_dict, format_speed_curves,
+                          speed_ratio)
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "reproduction"
@@ -483,8 +484,7 @@ def claims(t: dict) -> list[Claim]:
 
 def stored_curves(name: str, results: Path = RESULTS) -> dict[str, SpeedCurve]:
     """The speed curves of a stored `<name>_speed_curves.json`, by variant."""
-    return {n: SpeedCurve(n, c["scales"], c["metrics"])
-            for n, c in _load(results, f"{name}_speed_curves")["curves"].items()}
+    return curves_from_dict(_load(results, f"{name}_speed_curves"))
 
 
 @dc.dataclass

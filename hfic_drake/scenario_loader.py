@@ -72,10 +72,6 @@ class Tagged:
 TaggedLoader.add_multi_constructor("!", _construct_tagged)
 
 
-def _type_name(t) -> str:
-    return getattr(t, "__name__", str(t))
-
-
 def _is_number(node) -> bool:
     return not isinstance(node, bool) and isinstance(node, (int, float))
 
@@ -353,8 +349,6 @@ def load_scenario(path: str | Path | None = None, scenario_text: str = "") -> Sc
         variant_source = f"{source}: variants.{name}"
         check_models(apply_scenario_text(scenario, text, variant_source), variant_source)
     return scenario
-
-
 
 
 def validate_scenario(s: Scenario, source: str = "scenario") -> None:
