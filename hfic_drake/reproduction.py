@@ -155,7 +155,7 @@ def tune_all(results: Path = RESULTS, workers: int | None = None, log=print,
                      if only is None or scenario in only]:
             folder = results / "tuning" / name
             grid = start = {p: sorted(map(float, v))
-                            for p, v in _sweep_file(name)[1]["grid"].items()}
+                            for p, v in _tuning_sweep(name).spec.grid.items()}
             if (folder / "sweep.json").is_file():
                 # Resumes from the widest grid already run (the rule only ever adds values),
                 # unless the runs are of another version of the scenario file.
@@ -184,29 +184,12 @@ def _runs_belong(folder: Path, sweep) -> bool:
                for path in (folder / "runs").glob("*.json"))
 
 
-def _sweep_file(name: str) -> tuple[Path, dict]:
-    import yaml
-
-    path = diagrams_dir() / "sweeps" / f"{name}.yaml"
-    return path, yaml.safe_load(path.read_text())
-
-
-def _tuning_sweep(name: str, grid: dict[str, list[float]]):
-    """The sweep file `name` with its grid replaced by `grid` (its scenario path made
-    absolute), resolved by load_sweep."""
-    import tempfile
-
-    import yaml
-
+def _tuning_sweep(name: str, grid: dict[str, list[float]] | None = None):
+    """The tuning sweep file `name`, resolved by load_sweep, with its grid replaced by
+    `grid` if given."""
     from .sweep import load_sweep
 
-    path, data = _sweep_file(name)
-    data["scenario"] = str((path.parent / data["scenario"]).resolve())
-    data["grid"] = grid
-    with tempfile.TemporaryDirectory() as tmp:
-        widened = Path(tmp) / path.name
-        widened.write_text(yaml.safe_dump(data, sort_keys=False))
-        return dc.replace(load_sweep(widened), source=str(path))
+    return load_sweep(diagrams_dir() / "sweeps" / f"{name}.yaml", grid=grid)
 
 
 def tuning_grid(results: Path, name: str) -> dict[str, list[float]]:

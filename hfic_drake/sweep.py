@@ -156,12 +156,16 @@ def _samples(spec: SweepSpec, source: str) -> list[dict]:
     return [{**g, **d} for g in grid for d in drawn]
 
 
-def load_sweep(path, duration: float | None = None) -> Sweep:
+def load_sweep(path, duration: float | None = None,
+               grid: dict[str, list[float]] | None = None) -> Sweep:
     """Reads a sweep file and resolves (and validates) the scenario of every point;
-    `duration` overrides the file's. Raises ScenarioError naming the file and the key."""
+    `duration` overrides the file's, and `grid` its grid (e.g. one widened past an edge).
+    Raises ScenarioError naming the file and the key."""
     path = Path(path)
     source = str(path)
     spec = _read_spec(path)
+    if grid is not None:
+        spec = dc.replace(spec, grid=grid)
     if not spec.scenario:
         raise ScenarioError(f"{source}: 'scenario' (the base scenario file) is missing")
     if not spec.grid and spec.random is None:
