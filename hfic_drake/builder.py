@@ -111,7 +111,7 @@ def _apply_pad_properties(plant, scene_graph, tool, robot: sc.Robot) -> None:
     scene_graph.AssignRole(plant.get_source_id(), pad, properties, RoleAssign.kReplace)
 
 
-def _add_surface(plant, scene_graph, spec) -> tuple[object, object]:
+def add_surface_model(plant, scene_graph, spec) -> tuple[object, object]:
     """Welds the surface model at its pose; returns (model instance, contact geometry id)."""
     (instance,) = make_parser(plant, scene_graph).AddModels(url=spec.model)
     bodies = plant.GetBodyIndices(instance)
@@ -239,7 +239,7 @@ def add_scene(builder: DiagramBuilder, scenario: sc.Scenario) -> Scene:
     flexible = isinstance(scenario.torque_loop, sc.FlexibleJoint)
     handles = add_arm(plant, robot.arm_model, robot.tool_model,
                       0.0 if flexible else robot.motor_inertia_scale, scene_graph)
-    surface_instance, surface_geometry = _add_surface(plant, scene_graph, scenario.surface)
+    surface_instance, surface_geometry = add_surface_model(plant, scene_graph, scenario.surface)
     _filter_arm_collisions(plant, scene_graph, handles, surface_instance)
     tool = plant.GetBodyByName(TOOL_BODY, handles.tool)
     _apply_pad_properties(plant, scene_graph, tool, robot)

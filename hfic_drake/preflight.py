@@ -24,7 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from . import scenario as sc
 from .arm import ArmDynamics, joint_limits, make_arm_model
-from .builder import _add_surface, drake_plant_config  # (as the builder reads them)
+from .builder import add_surface_model, drake_plant_config  # (as the builder reads them)
 from .resources import register_package
 from .surfaces import surface_from_shape
 from .task_space import compute_task_space
@@ -62,7 +62,7 @@ def _surface_geometry(model: str):
     of the body's visual (a half-space has none of its own; None if there is no one box)."""
     plant, scene_graph = MultibodyPlant(0.0), SceneGraph()
     plant.RegisterAsSourceForSceneGraph(scene_graph)
-    instance, geometry = _add_surface(plant, scene_graph, sc.Plane(model=model))
+    instance, geometry = add_surface_model(plant, scene_graph, sc.Plane(model=model))
     inspector = scene_graph.model_inspector()
     shape = inspector.GetShape(geometry)
     boxes = [shape] if isinstance(shape, Box) else [
