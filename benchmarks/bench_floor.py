@@ -14,11 +14,13 @@ issue 11 (full diagram within 1.5x / 2x of the C++ anchor, a 150 us controller t
    (torque_loop.py, C++ primitives at the plant's rate) stepping alongside on the anchor's
    torque. CPU time (time.process_time) per simulated second, all in one run.
 2. The tick's floor at the first state of the Exp. 3 path (the last one of a shorter run):
-   the Drake calls the shared model needs (five mass matrices and Jacobians for M, Mdot, J,
-   Jdot; bias, gravity, pose), the numpy linear-algebra calls of the task space and the
-   hybrid law (inv, SVD, two eigh), and one trivial Python discrete update (its input set
-   anew each time, so the update is not a cache hit; the FixValue alone subtracted);
-   medians of perf_counter.
+   the Drake calls the shared model needed with Drake alone (five mass matrices and
+   Jacobians for M, Mdot, J, Jdot by finite differences; bias, gravity, pose: the reference
+   of issue 17's ratios), the Pinocchio calls that give the same terms now
+   (`rigid_body_terms.RigidBodyTerms.evaluate`, Jdot and Mdot = C + C^T exact), the numpy
+   linear-algebra calls of the task space and the hybrid law (inv, SVD, two eigh), and one
+   trivial Python discrete update (its input set anew each time, so the update is not a
+   cache hit; the FixValue alone subtracted); medians of perf_counter.
 """
 
 import argparse
@@ -150,7 +152,9 @@ def tick_floor(station, state):
         trivial.EvalUniquePeriodicDiscreteUpdate(trivial_context)
 
     fix_only = median_us(lambda: port.FixValue(trivial_context, state))
-    return median_us(model_calls), median_us(linalg_calls), median_us(update) - fix_only
+    pinocchio = median_us(lambda: dynamics.rigid_body.evaluate(q, qdot))
+    return (median_us(model_calls), pinocchio, median_us(linalg_calls),
+            median_us(update) - fix_only)
 
 
 def main():
@@ -216,8 +220,9 @@ def main():
         if name == "exp3_cylinder_fast":
             on_path = np.flatnonzero(t >= station.trajectory.path_start_time)
             state = log.data()[:, on_path[0] if len(on_path) else -1]
-            model, linalg, update = tick_floor(station, state)
-            print(f"  tick floor: Drake calls of the shared model {model:6.1f} us; numpy "
+            model, pinocchio, linalg, update = tick_floor(station, state)
+            print(f"  tick floor: Drake calls of the shared model {model:6.1f} us; Pinocchio "
+                  f"calls of the same terms {pinocchio:6.1f} us; numpy "
                   f"linear algebra of the task space and the law (inv, SVD, 2 eigh) "
                   f"{linalg:6.1f} us; one trivial Python discrete update {update:6.1f} us")
 

@@ -3,9 +3,8 @@ and its rigid-body terms.
 
 `add_arm` is shared by the simulated plant and by the controllers' own model plant, so both
 see the same kinematics and inertia. `RobotTerms` are the quantities of the seed's eq. (1)
-and the TCP kinematics at one state; `ArmDynamics.evaluate` computes them from a plant
-context (`robot_model.RobotModel` keeps that context in a cache entry, once per tick for
-every system that needs the model).
+and the TCP kinematics at one state; `ArmDynamics.evaluate` computes them
+(`robot_model.RobotModel` once per tick for every system that needs the model).
 """
 
 import dataclasses as dc
@@ -16,6 +15,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, JointActuatorIndex
 
 from .resources import make_parser
+from .rigid_body_terms import RigidBodyTerms
 from .scenario import NUM_JOINTS, Arm
 
 TOOL_BODY = "tool_body"
@@ -91,8 +91,6 @@ class RobotTerms:
     """Rigid-body terms at (q, qdot), in the seed's notation of eq. (1):
     M qdd + C qdot + g = tau + tau_ext, with the Christoffel C, so Mdot = C + C^T.
 
-    Only the products of C the laws need are kept: C qdot (Drake's bias term) here, and
-    C^T qdot = Mdot qdot - C qdot; `ArmDynamics.coriolis_product` gives C w for another w.
     The TCP twist is V = J qdot with V = [omega; v] (Drake's spatial velocity order) in the
     world frame, and dV/dt = J qdd + Jdot qdot."""
 
@@ -100,6 +98,7 @@ class RobotTerms:
     qdot: np.ndarray
     M: np.ndarray  # (7, 7)
     Mdot: np.ndarray  # (7, 7) dM/dt along qdot
+    C: np.ndarray  # (7, 7) C(q, qdot), Christoffel: C(q, qdot) w = C(q, w) qdot
     C_qdot: np.ndarray  # (7,) C(q, qdot) qdot
     g: np.ndarray  # (7,) gravity torque, g = dV_g/dq
     p: np.ndarray  # (3,) TCP position in world
@@ -113,35 +112,25 @@ class RobotTerms:
         return self.Mdot @ self.qdot - self.C_qdot
 
 
-# Displacement [rad] of the finite differences along qdot. The fourth-order stencil's
-# truncation (~ delta^4 |d^5 M| / 30) and rounding (~ eps / delta) both stay near 1e-11 for
-# joint speeds up to 4 rad/s (tests/test_robot_model.py checks 1e-9 against autodiff).
-_FD_DISPLACEMENT = 3e-4
 _ORIGIN = np.zeros(3)  # the TCP in its own frame
 
 
-_STENCIL = (1.0, -1.0, 2.0, -2.0)  # the displacements of `_rate_along`, in steps h
-
-
-def _rate_along(f_h, f_minus_h, f_2h, f_minus_2h, h: float):
-    """df/dt from f(s) = quantity at q + s qdot, given at s = h, -h, 2h, -2h: the
-    fourth-order central difference (8 (f(h) - f(-h)) - (f(2h) - f(-2h))) / (12 h)."""
-    return (8.0 * (f_h - f_minus_h) - (f_2h - f_minus_2h)) / (12.0 * h)
-
-
 class ArmDynamics:
-    """Evaluates RobotTerms on a plant of arm + tool (e.g. from `make_arm_model`).
+    """The controllers' model of a plant of arm + tool (e.g. from `make_arm_model`): its
+    RobotTerms per tick (`evaluate`, by `rigid_body_terms.RigidBodyTerms`, Pinocchio's
+    algorithms on a translation of the plant) and the TCP kinematics on Drake contexts
+    (the inverse kinematics and the logs).
 
-    Contexts are passed in, never stored, so that clones of a diagram context stay
-    independent; `create_context` makes the one a caller keeps (in a cache entry).
     `inertias` (body name -> SpatialInertia, model_error.model_inertias) replace the true
-    ones in that context (the controllers' model error); the default context stays true."""
+    ones in the contexts of `create_context` and in the terms of `evaluate` (the
+    controllers' model error); the plant's default context stays true."""
 
     def __init__(self, plant: MultibodyPlant, inertias: dict | None = None):
         self.plant = plant
         self._inertias = dict(inertias or {})
         self._tcp = plant.GetFrameByName(TCP_FRAME)
         self._world = plant.world_frame()
+        self.rigid_body = RigidBodyTerms(plant, self.create_context(), TCP_FRAME)
 
     def create_context(self):
         context = self.plant.CreateDefaultContext()
@@ -156,44 +145,10 @@ class ArmDynamics:
         return self.plant.CalcJacobianSpatialVelocity(
             context, JacobianWrtVariable.kV, self._tcp, _ORIGIN, self._world, self._world)
 
-    def coriolis_product(self, context, qdot, w) -> np.ndarray:
-        """C(q, qdot) w at the positions of `context`, from two bias terms: the bias
-        C(q, v) v = b(v, v) is quadratic in v with the symmetric bilinear form b of the
-        Christoffel symbols, C(q, qdot) w = b(qdot, w), and
-        b(u, w) = (bias(u + w) - bias(u - w)) / 4. Leaves `context` at velocity qdot."""
-        plant = self.plant
-        plant.SetVelocities(context, qdot + w)
-        plus = plant.CalcBiasTerm(context)
-        plant.SetVelocities(context, qdot - w)
-        minus = plant.CalcBiasTerm(context)
-        plant.SetVelocities(context, qdot)
-        return 0.25 * (plus - minus)
-
-    def evaluate(self, context, q, qdot) -> RobotTerms:
-        """All terms at (q, qdot); `context` is left at (q, qdot).
-
-        Mdot and Jdot are central differences along qdot (`_rate_along`): four mass
-        matrices and Jacobians instead of 14 bias terms and an autodiff Jacobian."""
-        q = np.asarray(q, dtype=float)
-        qdot = np.asarray(qdot, dtype=float)
-        plant = self.plant
-        speed = np.abs(qdot).max()
-        Mdot, Jdot = np.zeros((NUM_JOINTS, NUM_JOINTS)), np.zeros((6, NUM_JOINTS))
-        if speed > 0.0:
-            h = _FD_DISPLACEMENT / speed
-            M_samples, J_samples = [], []
-            for step in _STENCIL:
-                plant.SetPositions(context, q + (step * h) * qdot)
-                M_samples.append(plant.CalcMassMatrix(context))
-                J_samples.append(self.tcp_jacobian(context))
-            Mdot = _rate_along(*M_samples, h)
-            Jdot = _rate_along(*J_samples, h)
-        plant.SetPositions(context, q)
-        plant.SetVelocities(context, qdot)
-        X = self.tcp_pose(context)
-        return RobotTerms(
-            q=q, qdot=qdot, M=plant.CalcMassMatrix(context), Mdot=Mdot,
-            C_qdot=plant.CalcBiasTerm(context),
-            g=-plant.CalcGravityGeneralizedForces(context),
-            p=X.translation(), R=X.rotation().matrix(), J=self.tcp_jacobian(context),
-            Jdot=Jdot)
+    def evaluate(self, q, qdot) -> RobotTerms:
+        """All terms at (q, qdot), Mdot and Jdot exact."""
+        q = np.array(q, dtype=float)
+        qdot = np.array(qdot, dtype=float)
+        M, Mdot, C, C_qdot, g, p, R, J, Jdot = self.rigid_body.evaluate(q, qdot)
+        return RobotTerms(q=q, qdot=qdot, M=M, Mdot=Mdot, C=C, C_qdot=C_qdot, g=g, p=p, R=R,
+                          J=J, Jdot=Jdot)

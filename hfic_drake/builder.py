@@ -172,7 +172,7 @@ def _impedance_settings(gains: sc.ImpedanceGains, nullspace_joint: int,
         nullspace_damping=gains.nullspace_damping)
 
 
-def _make_controller(c, scenario: sc.Scenario, dynamics, settings: ImpedanceSettings):
+def _make_controller(c, scenario: sc.Scenario, settings: ImpedanceSettings):
     """The LeafSystem of controller spec `c` (one of scenario.Controller)."""
     common = dict(settings=settings, period=1.0 / scenario.controller_rate)
     if isinstance(c, sc.GravityCompensation):
@@ -181,7 +181,7 @@ def _make_controller(c, scenario: sc.Scenario, dynamics, settings: ImpedanceSett
         return CartesianImpedanceController(normal_stiffness=c.normal_stiffness, **common)
     if isinstance(c, sc.HybridForceImpedance):
         return HybridForceImpedanceController(
-            dynamics, velocity_coupling=c.velocity_coupling,
+            velocity_coupling=c.velocity_coupling,
             external_force_coupling=c.external_force_coupling, **common)
     if isinstance(c, sc.Conventional):
         return ConventionalController(
@@ -382,8 +382,7 @@ def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
     controllers = []
 
     def add_controller(name, spec):
-        system = builder.AddNamedSystem(name, _make_controller(spec, scenario, plan.dynamics,
-                                                               settings))
+        system = builder.AddNamedSystem(name, _make_controller(spec, scenario, settings))
         for port in ("robot_terms", "task_space"):
             builder.Connect(sensing.robot_model.GetOutputPort(port), system.GetInputPort(port))
         builder.Connect(sources.motion, system.GetInputPort("desired_motion"))

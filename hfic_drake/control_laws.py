@@ -348,14 +348,14 @@ def _desired_vector(desired) -> np.ndarray:
 
 
 def hybrid_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion, F_des: float,
-                  F_ext: np.ndarray, F_pi: float, s: ImpedanceSettings, coriolis,
+                  F_ext: np.ndarray, F_pi: float, s: ImpedanceSettings,
                   velocity_coupling: bool = True, external_force_coupling: bool = True):
     """Eq. (15) with (16), footnote 5 and (19) (+ (20) through F_pi); returns
-    (tau, F_ctrl) with F_ctrl = (F_Phi, F_x, F_v)^ctrl. `coriolis(w)` = C(q, qdot) w
-    (`hybrid_law` is the arithmetic). `desired` may be given as `DesiredMotion.to_vector()`."""
+    (tau, F_ctrl) with F_ctrl = (F_Phi, F_x, F_v)^ctrl (`hybrid_law` is the arithmetic).
+    `desired` may be given as `DesiredMotion.to_vector()`."""
     desired = _desired_vector(desired)
     errors = task_error_terms(terms.p, terms.R, ts.W, ts.Wdot, ts.velocity, desired)
-    C_w = coriolis(coriolis_direction(ts.J_bar_inv, errors[2][1:].copy()))
+    C_w = terms.C @ coriolis_direction(ts.J_bar_inv, errors[2][1:].copy())
     return hybrid_law(terms.g, terms.q, terms.qdot, terms.M, terms.C_qdot, ts.J_bar,
                       ts.J_bar_dot, ts.J_bar_inv, ts.J_bar_inv_dot, ts.M_bar, ts.JPhi_Minv,
                       ts.Lambda_Phi, ts.velocity, errors, C_w, float(F_des),

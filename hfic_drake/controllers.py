@@ -28,11 +28,10 @@ Every controller's ports are in its class docstring; what they carry:
 import dataclasses as dc
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from . import control_laws as law
-from .arm import NUM_JOINTS, ArmDynamics, RobotTerms
+from .arm import NUM_JOINTS, RobotTerms
 from .control_laws import DesiredMotion, ImpedanceSettings
 from .robot_model import abstract_model_value
 from .task_space import TaskSpace, task_forces_of_wrench
@@ -175,10 +174,6 @@ class HybridForceImpedanceController(TaskSpaceController):
     """The seed's hybrid force-impedance controller, eq. (15)-(19); the optional PI term (20)
     arrives on `force_feedback` from a `ForcePIController`.
 
-    The law needs C(q, qdot) w for one velocity w of its own (C_x xd_des of eq. (16)): two
-    bias terms on `dynamics` (the model `RobotModel` evaluates), in a plant context that a
-    cache entry keeps at the positions of `robot_terms`.
-
     .. pydrake_system::
 
         name: HybridForceImpedanceController
@@ -196,33 +191,17 @@ class HybridForceImpedanceController(TaskSpaceController):
         - external_task_force
     """
 
-    def __init__(self, dynamics: ArmDynamics, settings, period, velocity_coupling: bool = True,
+    def __init__(self, settings, period, velocity_coupling: bool = True,
                  external_force_coupling: bool = True):
         super().__init__(settings, period)
-        self._dynamics = dynamics
         self._velocity_coupling = velocity_coupling
         self._external_force_coupling = external_force_coupling
         self._feedback_port = self.DeclareVectorInputPort("force_feedback", 1)
-        self._coriolis_context = self.DeclareCacheEntry(
-            description="model context at the positions of robot_terms",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(dynamics.create_context()),
-                calc=self._calc_coriolis_context),
-            prerequisites_of_calc={self.input_port_ticket(self._terms_port.get_index())})
-
-    def _calc_coriolis_context(self, context, abstract_value):
-        self._dynamics.plant.SetPositions(abstract_value.get_mutable_value(),
-                                          self._terms_port.Eval(context).q)
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         F_pi = self._feedback_port.Eval(context)[0]
-        model_context = self._coriolis_context.Eval(context)
-
-        def coriolis(w):  # (sets only the velocities of the cached context)
-            return self._dynamics.coriolis_product(model_context, terms.qdot, w)
         return law.hybrid_torque(terms, ts, desired, F_des, F_ext, F_pi, self._settings,
-                                 coriolis, self._velocity_coupling,
-                                 self._external_force_coupling)
+                                 self._velocity_coupling, self._external_force_coupling)
 
 
 @dc.dataclass(kw_only=True)

@@ -17,22 +17,21 @@ import gc
 
 import numpy as np
 
-from . import control_laws, observer, safety, surfaces, task_space
+from . import control_laws, observer, rigid_body_terms, safety, surfaces, task_space
 from .arm import ArmDynamics, joint_limits
 from .control_laws import DesiredMotion, ImpedanceSettings
 from .surfaces import SurfaceGeometry
 
-MODULES = (control_laws, observer, safety, surfaces, task_space)
+MODULES = (control_laws, observer, rigid_body_terms, safety, surfaces, task_space)
 
 
 def load_kernels(dynamics: ArmDynamics, surface: SurfaceGeometry, nullspace_joint: int,
                  q: np.ndarray):
     """Calls every kernel once at the configuration q (moving) on `surface`."""
     plant = dynamics.plant
-    context = dynamics.create_context()
     q = np.asarray(q, dtype=float)
     qdot = np.linspace(-0.5, 0.5, len(q))
-    terms = dynamics.evaluate(context, q, qdot)
+    terms = dynamics.evaluate(q, qdot)
     ts = task_space.compute_task_space(terms, surface, nullspace_joint)
     s = ImpedanceSettings(K_x=control_laws.stiffness_matrix(1000.0, 100.0), damping_ratio=0.7,
                           nullspace_joint=nullspace_joint, q_v_des=0.0,
@@ -41,8 +40,7 @@ def load_kernels(dynamics: ArmDynamics, surface: SurfaceGeometry, nullspace_join
                             a=np.zeros(3), alpha=np.zeros(3))
     wrench = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 10.0])
     F_ext = task_space.task_forces_of_wrench(ts.J_bar_inv, terms.J, wrench)
-    tau, _ = control_laws.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s,
-                                        lambda w: dynamics.coriolis_product(context, qdot, w))
+    tau, _ = control_laws.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s)
     control_laws.impedance_torque(terms, ts, desired, 0.0, 5.0, s, 0.0)
     control_laws.predicted_constraint_force(terms, ts, tau, F_ext)
     control_laws.hybrid_constraint_force(terms, ts, 10.0, np.zeros(5), 0.0, F_ext)

@@ -166,7 +166,7 @@ def _check_path(s: sc.Scenario, surface, shape, top, source: str) -> None:
 def _check_nullspace(s: sc.Scenario, dynamics: ArmDynamics, surface, q0: np.ndarray,
                      source: str) -> None:
     """J_bar (9) at q0, with the task frame of the surface, against max_jbar_condition."""
-    terms = dynamics.evaluate(dynamics.create_context(), q0, np.zeros(len(q0)))
+    terms = dynamics.evaluate(q0, np.zeros(len(q0)))
     joint = s.robot.arm.nullspace_joint
     # J_y = W J with W orthogonal (task_space.task_frame_map): cond(J_y) = cond(J).
     condition = np.linalg.cond(terms.J)

@@ -3,15 +3,14 @@
 The LeafSystem is `RobotModel` (its ports in its docstring). The controller, the approach
 controller and the momentum observer read its ports instead of evaluating the model
 themselves: the systems framework caches an output port per context, so every reader of one
-tick gets the same evaluation. The model's plant context lives in a
-cache entry that depends only on `estimated_state` (cloned contexts stay independent).
+tick gets the same evaluation (both ports depend only on `estimated_state`).
 """
 
 import dataclasses as dc
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from .arm import NUM_JOINTS, ArmDynamics, RobotTerms
 from .surfaces import SurfaceGeometry
@@ -27,14 +26,6 @@ class SingularityError(RuntimeError):
     """J_bar became too ill-conditioned and the scenario asked to stop."""
 
 
-@dc.dataclass
-class _Scratch:
-    """The model's plant context and the terms computed with it at one state."""
-
-    context: object
-    terms: RobotTerms = None
-
-
 class RobotModel(LeafSystem):
     """The model terms and the task space at the estimated state, once per tick.
 
@@ -48,7 +39,7 @@ class RobotModel(LeafSystem):
         - task_space
 
     - `estimated_state` (14): [q; qdot] of the arm, as the controllers see it.
-    - `robot_terms` (abstract `arm.RobotTerms`): M, Mdot, C qdot, g, the TCP pose, J and
+    - `robot_terms` (abstract `arm.RobotTerms`): M, Mdot, C, C qdot, g, the TCP pose, J and
       Jdot at `estimated_state` (`ArmDynamics.evaluate`).
     - `task_space` (abstract `task_space.TaskSpace`): J_bar, its inverse and the terms of eq.
       (11), (14) on the constraint surface, from `robot_terms`.
@@ -66,37 +57,27 @@ class RobotModel(LeafSystem):
         self._max_condition = max_condition
         self._stop_on_singularity = stop_on_singularity
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * NUM_JOINTS)
-        self._scratch = self.DeclareCacheEntry(
-            description="model terms at the estimated state",
-            value_producer=ValueProducer(allocate=self._allocate, calc=self._calc_scratch),
-            prerequisites_of_calc={self.input_port_ticket(self._state_port.get_index())})
-        self.DeclareAbstractOutputPort(
-            "robot_terms", lambda: abstract_model_value(RobotTerms),
-            self._calc_terms, prerequisites_of_calc={self._scratch.ticket()})
+        state = {self.input_port_ticket(self._state_port.get_index())}
+        self._terms_port = self.DeclareAbstractOutputPort(
+            "robot_terms", lambda: abstract_model_value(RobotTerms), self._calc_terms,
+            prerequisites_of_calc=state)
         self.DeclareAbstractOutputPort(
             "task_space", lambda: abstract_model_value(TaskSpace),
-            self._calc_task_space, prerequisites_of_calc={self._scratch.ticket()})
+            self._calc_task_space, prerequisites_of_calc=state)
 
     @property
     def dynamics(self) -> ArmDynamics:
         return self._dynamics
 
-    def _allocate(self):
-        return AbstractValue.Make(_Scratch(self._dynamics.create_context()))
-
-    def _calc_scratch(self, context, abstract_value):
-        scratch = abstract_value.get_mutable_value()
+    def _calc_terms(self, context, output):
         x = self._state_port.Eval(context)
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
         n = NUM_JOINTS
-        scratch.terms = self._dynamics.evaluate(scratch.context, x[:n], x[n:])
-
-    def _calc_terms(self, context, output):
-        output.set_value(self._scratch.Eval(context).terms)
+        output.set_value(self._dynamics.evaluate(x[:n], x[n:]))
 
     def _calc_task_space(self, context, output):
-        terms = self._scratch.Eval(context).terms
+        terms = self._terms_port.Eval(context)
         ts = compute_task_space(terms, self._surface, self._nullspace_joint,
                                 self._max_condition)
         if ts.condition > self._max_condition and self._stop_on_singularity:

@@ -83,12 +83,12 @@ class TaskSpace:
 
 
 
-def coriolis_x(ts: TaskSpace, M: np.ndarray, xdot: np.ndarray, coriolis) -> np.ndarray:
+def coriolis_x(ts: TaskSpace, M: np.ndarray, C: np.ndarray, xdot: np.ndarray) -> np.ndarray:
     """C_x xdot with C_x the x block of C_bar = A^T M Adot + A^T C A, eq. (11), applied to
-    one vector, where `coriolis(w)` = C(q, qdot) w (`ArmDynamics.coriolis_product`: two bias
-    terms instead of the whole matrix C); `coriolis_x_product` is the arithmetic."""
+    one vector (C = C(q, qdot), `arm.RobotTerms.C`); `coriolis_x_product` is the
+    arithmetic."""
     w = coriolis_direction(ts.J_bar_inv, xdot)
-    return coriolis_x_product(ts.J_bar_inv, ts.J_bar_inv_dot, M, xdot, coriolis(w))
+    return coriolis_x_product(ts.J_bar_inv, ts.J_bar_inv_dot, M, xdot, C @ w)
 
 
 @njit(cache=True)

@@ -50,13 +50,6 @@ def rng():
     return np.random.default_rng(20230413)
 
 
-def coriolis_of(dynamics: ArmDynamics, terms):
-    """w -> C(q, qdot) w at the state of `terms` (what the hybrid controller passes its law)."""
-    context = dynamics.create_context()
-    dynamics.plant.SetPositions(context, terms.q)
-    return lambda w: dynamics.coriolis_product(context, terms.qdot, w)
-
-
 def random_configuration(rng, spread_deg: float = 25.0, arm=ARM.arm) -> np.ndarray:
     """A random configuration around the arm's q0, its polishing pose (well inside the
     limits)."""
@@ -258,7 +251,7 @@ class ExactModel:
         tcp, world = plant.GetFrameByName(TCP_FRAME), plant.world_frame()
         X = plant.CalcRelativeTransform(context, world, tcp)
         terms = RobotTerms(
-            q=q, qdot=qdot, M=plant.CalcMassMatrix(context), Mdot=C + C.T, C_qdot=C @ qdot,
+            q=q, qdot=qdot, M=plant.CalcMassMatrix(context), Mdot=C + C.T, C=C, C_qdot=C @ qdot,
             g=-plant.CalcGravityGeneralizedForces(context), p=X.translation(),
             R=X.rotation().matrix(),
             J=plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, tcp,

@@ -357,6 +357,7 @@ def evaluate(dynamics, context, q, qdot):
     X = dynamics.tcp_pose(context)
     return RobotTerms(
         q=q, qdot=qdot, M=plant.CalcMassMatrix(context), Mdot=Mdot,
+        C=None,  # (RobotTerms gained C after the freeze; this code applies C by bias terms)
         C_qdot=plant.CalcBiasTerm(context),
         g=-plant.CalcGravityGeneralizedForces(context),
         p=X.translation(), R=X.rotation().matrix(), J=dynamics.tcp_jacobian(context),

@@ -92,7 +92,7 @@ def blend_with_impedance(dynamics, gated: bool):
     """The blender and a Cartesian impedance controller on a fixed model state with a moving
     set-point; the measured force makes contact at 0.1 s and loses it at 0.5 s (hand-over,
     then fallback). Returns (t, blended torque, impedance torque, alpha) at 1 kHz."""
-    terms = dynamics.evaluate(dynamics.create_context(), np.deg2rad(ARM.arm.q0_deg), np.zeros(7))
+    terms = dynamics.evaluate(np.deg2rad(ARM.arm.q0_deg), np.zeros(7))
     ts = compute_task_space(terms, SURFACES["plane"], NULLSPACE_JOINT)
     builder = DiagramBuilder()
     times = np.linspace(0.0, 1.0, 101)

@@ -4,7 +4,7 @@ the claims of the hybrid law on every arm entry."""
 import numpy as np
 import pytest
 
-from conftest import (ARMS, NULLSPACE_JOINT, SURFACES, arm_dynamics, coriolis_of,
+from conftest import (ARMS, NULLSPACE_JOINT, SURFACES, arm_dynamics,
                       random_configuration)
 from hfic_drake import control_laws as law
 from hfic_drake.control_laws import DesiredMotion, ImpedanceSettings
@@ -28,16 +28,15 @@ def constrained_dynamics(terms, ts, tau, F_ext):
 def constrained_state(dynamics, surface, rng, nullspace_velocity=True, arm=ARMS["lwr4plus"]):
     """A random state of `arm` (its model `dynamics`) near its q0 that satisfies the
     constraint velocity Phi_dot = 0 (8)."""
-    context = dynamics.create_context()
     q = random_configuration(rng, arm=arm)
     joint = arm.nullspace_joint - 1
-    terms = dynamics.evaluate(context, q, np.zeros(7))
+    terms = dynamics.evaluate(q, np.zeros(7))
     ts = compute_task_space(terms, surface, joint)
     xi = rng.normal(size=6) * 0.5
     if not nullspace_velocity:
         xi[5] = 0.0
     qdot = ts.A @ xi  # (10)
-    terms = dynamics.evaluate(context, q, qdot)
+    terms = dynamics.evaluate(q, qdot)
     return terms, compute_task_space(terms, surface, joint)
 
 
@@ -96,14 +95,13 @@ def test_motion_block_is_the_impedance(arm, rng, name):
         desired = random_desired(terms, rng)
         s = settings(terms.q, ARMS[arm].nullspace_joint - 1)
         F_ext = np.zeros(7)
-        coriolis = coriolis_of(dynamics, terms)
-        tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s, coriolis)
+        tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s)
         qdd, _ = constrained_dynamics(terms, ts, tau, F_ext)
         xdd = ts.J_x @ qdd + ts.J_bar_dot[1:6] @ terms.qdot
         e = law.task_errors(terms, ts, desired)
         D_x = law.modal_damping(ts.M_x, s.K_x, s.damping_ratio)
         residual = (ts.M_x @ (xdd - e.yddot_des[1:])
-                    + coriolis_x(ts, terms.M, e.ydot_err[1:], coriolis)
+                    + coriolis_x(ts, terms.M, terms.C, e.ydot_err[1:])
                     + D_x @ e.ydot_err[1:] + s.K_x @ e.y_err[1:])
         assert np.abs(residual).max() < 1e-8
 

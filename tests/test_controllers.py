@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import (ARM, NULLSPACE_JOINT, SURFACES, controller_settings, coriolis_of,
+from conftest import (ARM, NULLSPACE_JOINT, SURFACES, controller_settings,
                       random_configuration)
 from hfic_drake import control_laws as law
 from hfic_drake.control_laws import DesiredMotion
@@ -33,7 +33,7 @@ def fixed_inputs(system, context, terms, surface, desired, F_des, wrench):
 
 def some_state(dynamics, rng):
     q, qdot = random_configuration(rng), rng.normal(size=7) * 0.5
-    terms = dynamics.evaluate(dynamics.create_context(), q, qdot)
+    terms = dynamics.evaluate(q, qdot)
     desired = DesiredMotion(p=terms.p + 0.01, R=terms.R, v=np.ones(3) * 0.1, w=np.zeros(3),
                             a=np.zeros(3), alpha=np.zeros(3))
     wrench = np.concatenate([rng.normal(size=3) * 0.1, [0.5, -0.3, 9.0]])
@@ -41,7 +41,7 @@ def some_state(dynamics, rng):
 
 
 def test_ports_use_drakes_names(dynamics):
-    c = HybridForceImpedanceController(dynamics, controller_settings(), PERIOD)
+    c = HybridForceImpedanceController(controller_settings(), PERIOD)
     inputs = {c.get_input_port(i).get_name() for i in range(c.num_input_ports())}
     outputs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
     assert inputs == {"robot_terms", "task_space", "desired_motion", "desired_force",
@@ -57,15 +57,14 @@ def test_hybrid_system_computes_the_law(dynamics, rng):
     """The LeafSystem's update is exactly the numpy law on the same inputs."""
     terms, desired, wrench = some_state(dynamics, rng)
     surface = SURFACES["plane"]
-    c = HybridForceImpedanceController(dynamics, controller_settings(), PERIOD)
+    c = HybridForceImpedanceController(controller_settings(), PERIOD)
     context = c.CreateDefaultContext()
     fixed_inputs(c, context, terms, surface, desired, 10.0, wrench)
     c.GetInputPort("force_feedback").FixValue(context, [0.7])
     tau = c.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
     ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
     F_ext = external_task_forces(ts, terms.J.T @ wrench)
-    expected, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.7, controller_settings(),
-                                    coriolis_of(dynamics, terms))
+    expected, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.7, controller_settings())
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
     # The measured constraint force: the wrench's normal force (pressing down, +z on the
     # tool) in the constraint coordinate.
@@ -99,10 +98,10 @@ def test_near_singular_configuration(dynamics):
     stop_on_singularity the run stops with a message."""
     q = np.zeros(7)
     q[1] = 1e-4
-    terms = dynamics.evaluate(dynamics.create_context(), q, np.zeros(7))
+    terms = dynamics.evaluate(q, np.zeros(7))
     desired = DesiredMotion(p=terms.p, R=terms.R, v=np.zeros(3), w=np.zeros(3),
                             a=np.zeros(3), alpha=np.zeros(3))
-    for c in [HybridForceImpedanceController(dynamics, controller_settings(), PERIOD),
+    for c in [HybridForceImpedanceController(controller_settings(), PERIOD),
               ConventionalController(controller_settings(), PERIOD, force_loop=ForceLoopGains(
                   kp=0.2, ki=5.0, kd=0.0, derivative_cutoff_hz=20.0, integral_limit=20.0,
                   contact_threshold=1.0))]:
@@ -149,7 +148,7 @@ def test_zero_pi_gains_are_bit_identical(dynamics, rng):
     terms, desired, wrench = some_state(dynamics, rng)
     taus = []
     for value in (feedback, [0.0]):
-        c = HybridForceImpedanceController(dynamics, controller_settings(), PERIOD)
+        c = HybridForceImpedanceController(controller_settings(), PERIOD)
         context = c.CreateDefaultContext()
         fixed_inputs(c, context, terms, SURFACES["plane"], desired, 10.0, wrench)
         c.GetInputPort("force_feedback").FixValue(context, value)

@@ -113,7 +113,7 @@ def test_observer_alone_recovers_a_static_wrench(dynamics):
     1 - exp(-K_O t)."""
     observer = MomentumObserverSystem(PERIOD, gain=100.0)
     context = observer.CreateDefaultContext()
-    terms = dynamics.evaluate(dynamics.create_context(), Q0, np.zeros(7))
+    terms = dynamics.evaluate(Q0, np.zeros(7))
     J, g = terms.J, terms.g
     observer.GetInputPort("robot_terms").FixValue(context, terms)
     observer.GetInputPort("measured_torque").FixValue(context, g - J.T @ WRENCH)

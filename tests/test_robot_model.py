@@ -1,6 +1,6 @@
-"""The shared model evaluation (RobotModel, ArmDynamics.evaluate) against the exact terms it
-replaces: the Christoffel matrix C from 14 bias terms, Jdot by autodiff, each system
-evaluating its own model."""
+"""The shared model evaluation (RobotModel, ArmDynamics.evaluate: Pinocchio's terms) against
+Drake's exact terms: the Christoffel matrix C from 14 bias terms, Jdot by autodiff, each
+system evaluating its own model."""
 
 import numpy as np
 import pytest
@@ -41,13 +41,9 @@ def test_shared_terms_equal_the_exact_evaluation(dynamics, rng, name):
         terms = model.GetOutputPort("robot_terms").Eval(context)
         ts = model.GetOutputPort("task_space").Eval(context)
         reference, C = exact.terms(q, qdot)
-        for field in ("M", "Mdot", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
+        for field in ("M", "Mdot", "C", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
             assert_close(getattr(terms, field), getattr(reference, field), field)
         assert_close(terms.CT_qdot, C.T @ qdot, "C^T qdot")
-        w = rng.normal(size=7)
-        context_q = dynamics.create_context()
-        dynamics.plant.SetPositions(context_q, q)
-        assert_close(dynamics.coriolis_product(context_q, qdot, w), C @ w, "C w")
 
         ts_exact = compute_task_space(reference, surface, NULLSPACE_JOINT)
         for field in ("J_bar", "J_bar_dot", "J_bar_inv", "J_bar_inv_dot", "M_bar",
@@ -57,17 +53,15 @@ def test_shared_terms_equal_the_exact_evaluation(dynamics, rng, name):
         A, A_dot = ts_exact.A, ts_exact.A_dot
         C_bar = A.T @ reference.M @ A_dot + A.T @ C @ A
         xd = rng.normal(size=5)
-        assert_close(coriolis_x(ts, terms.M, xd, lambda v: C @ v), C_bar[:5, :5] @ xd, "C_x xd")
+        assert_close(coriolis_x(ts, terms.M, terms.C, xd), C_bar[:5, :5] @ xd, "C_x xd")
 
         desired = DesiredMotion(p=terms.p + rng.normal(size=3) * 0.01, R=terms.R,
                                 v=rng.normal(size=3) * 0.3, w=rng.normal(size=3) * 0.5,
                                 a=rng.normal(size=3), alpha=rng.normal(size=3))
         F_ext = rng.normal(size=7)
         s = controller_settings()
-        tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s,
-                                   lambda v: dynamics.coriolis_product(context_q, qdot, v))
-        tau_exact, _ = law.hybrid_torque(reference, ts_exact, desired, 10.0, F_ext, 0.3, s,
-                                         lambda v: C @ v)
+        tau, _ = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s)
+        tau_exact, _ = law.hybrid_torque(reference, ts_exact, desired, 10.0, F_ext, 0.3, s)
         assert_close(tau, tau_exact, "hybrid torque")
         tau, _ = law.impedance_torque(terms, ts, desired, 1000.0, 2.0, s, 1000.0)
         tau_exact, _ = law.impedance_torque(reference, ts_exact, desired, 1000.0, 2.0, s,
@@ -86,12 +80,11 @@ def test_observer_on_the_shared_model_equals_its_own_model(dynamics, rng):
     exact = ExactModel(ArmDynamics(links))
     observer = MomentumObserverSystem(1e-3, 100.0, rotor_inertia=reflected_inertia(dynamics.plant))
     context = observer.CreateDefaultContext()
-    model_context = dynamics.create_context()
     assert reflected_inertia(dynamics.plant).min() > 0.0
     for _ in range(5):
         q, qdot = random_configuration(rng), rng.uniform(-2.0, 2.0, 7)
         observer.GetInputPort("robot_terms").FixValue(
-            context, dynamics.evaluate(model_context, q, qdot))
+            context, dynamics.evaluate(q, qdot))
         observer.GetInputPort("measured_torque").FixValue(context, np.zeros(7))
         memory = observer.EvalUniquePeriodicDiscreteUpdate(context).get_vector(2).get_value()
         reference, C = exact.terms(q, qdot)
@@ -124,12 +117,11 @@ def test_exp3_torque_equals_the_per_system_evaluation(monkeypatch):
     s = station.controller._settings
     errors = []
     for terms, desired, F_des, wrench, F_pi, tau in records:
-        reference, C = exact.terms(terms.q, terms.qdot)
+        reference, _ = exact.terms(terms.q, terms.qdot)
         ts = compute_task_space(reference, station.surface, s.nullspace_joint,
                                 scenario.max_jbar_condition)
         F_ext = external_task_forces(ts, reference.J.T @ wrench)
-        tau_exact, _ = law.hybrid_torque(reference, ts, desired, F_des, F_ext, F_pi, s,
-                                         lambda v: C @ v)
+        tau_exact, _ = law.hybrid_torque(reference, ts, desired, F_des, F_ext, F_pi, s)
         errors.append(np.abs(tau - tau_exact).max())
     print(f"Exp. 3, 1 s: largest |tau_shared - tau_per_system| {max(errors):.3g} Nm")
     assert max(errors) <= TOLERANCE

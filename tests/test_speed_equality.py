@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import frozen_laws as frozen
-from conftest import (EVERY_SURFACE, ExactModel, NULLSPACE_JOINT, PERIOD, controller_settings,
+from conftest import (EVERY_SURFACE, NULLSPACE_JOINT, PERIOD, controller_settings,
                      random_configuration)
 from hfic_drake import control_laws as law
 from hfic_drake.control_laws import DesiredMotion
@@ -41,6 +41,18 @@ def states(rng, count=6, damped=True):
         yield q, rng.uniform(-1.0, 1.0, 7), True
 
 
+def frozen_terms(dynamics, terms):
+    """The frozen code's model evaluation at the state of `terms`, checked against them to
+    1e-9; returns `terms`, which both codes' task spaces and laws then share. (Near a
+    singularity the task space amplifies a one-ulp difference in M or J, Pinocchio's
+    rounding against Drake's, by cond(J_bar)^2: past 1e-9 in the frozen code and the new
+    alike, so the laws compare on the same terms.)"""
+    old = frozen.evaluate(dynamics, dynamics.create_context(), terms.q, terms.qdot)
+    for field in ("M", "Mdot", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
+        assert_close(getattr(terms, field), getattr(old, field), field)
+    return terms
+
+
 def random_inputs(rng, terms):
     desired = DesiredMotion(p=terms.p + rng.normal(size=3) * 0.01,
                             R=terms.R @ small_rotation(rng), v=rng.normal(size=3) * 0.3,
@@ -60,14 +72,10 @@ def small_rotation(rng):
 @pytest.mark.parametrize("name", EVERY_SURFACE)
 def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
     surface = EVERY_SURFACE[name]
-    context = dynamics.create_context()
-    exact = ExactModel(dynamics)
     s = controller_settings()
     for q, qdot, relative in states(rng):
-        terms = dynamics.evaluate(context, q, qdot)
-        old = frozen.evaluate(dynamics, dynamics.create_context(), q, qdot)
-        for field in ("M", "Mdot", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
-            assert_close(getattr(terms, field), getattr(old, field), field)
+        terms = dynamics.evaluate(q, qdot)
+        old = frozen_terms(dynamics, terms)
         ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
         ts_old = frozen.compute_task_space(old, surface, NULLSPACE_JOINT)
         # Near a singularity the rate of J_v amplifies round-off by Lambda_y's condition
@@ -88,18 +96,11 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
         F_ext = external_task_forces(ts, terms.J.T @ wrench)
         F_ext_old = frozen.external_task_forces(ts_old, old.J.T @ wrench)
         assert_close(F_ext, F_ext_old, "external task forces", relative=relative)
-        _, C = exact.terms(q, qdot)  # the frozen law on the exact C w, the new on bias terms
-        context_q = dynamics.create_context()
-        dynamics.plant.SetPositions(context_q, q)
-
-        def coriolis(w):
-            return dynamics.coriolis_product(context_q, qdot, w)
-
         for velocity, external in [(True, True), (False, True), (True, False)]:
-            tau, F = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s, coriolis,
+            tau, F = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s,
                                        velocity, external)
             tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old, 0.3, s,
-                                                  lambda w: C @ w, velocity, external)
+                                                  lambda w: terms.C @ w, velocity, external)
             assert_close(tau, tau_old, f"hybrid torque {velocity, external}",
                          relative=relative)
             assert_close(F, F_old, f"hybrid F_ctrl {velocity, external}", relative=relative)
@@ -150,19 +151,17 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
     s = controller_settings()
     loop = ForceLoopGains(kp=0.5, ki=20.0, kd=0.01, derivative_cutoff_hz=50.0,
                           integral_limit=5.0, contact_threshold=1.0)
-    systems = {"hybrid": HybridForceImpedanceController(dynamics, s, PERIOD),
+    systems = {"hybrid": HybridForceImpedanceController(s, PERIOD),
                "impedance": CartesianImpedanceController(s, PERIOD, 800.0),
                "conventional": ConventionalController(s, PERIOD, loop, 1500.0)}
-    exact = ExactModel(dynamics)
     for q, qdot, relative in states(rng, count=3, damped=False):
         model.get_input_port().FixValue(model_context, np.concatenate([q, qdot]))
         terms = model.GetOutputPort("robot_terms").Eval(model_context)
         ts = model.GetOutputPort("task_space").Eval(model_context)
-        old = frozen.evaluate(dynamics, dynamics.create_context(), q, qdot)
+        old = frozen_terms(dynamics, terms)
         ts_old = frozen.compute_task_space(old, surface, NULLSPACE_JOINT)
         desired, wrench = random_inputs(rng, terms)
         F_ext_old = frozen.external_task_forces(ts_old, old.J.T @ wrench)
-        _, C = exact.terms(q, qdot)
         for kind, system in systems.items():
             context = system.CreateDefaultContext()
             system.GetInputPort("robot_terms").FixValue(context, terms)
@@ -173,7 +172,7 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
             if kind == "hybrid":
                 system.GetInputPort("force_feedback").FixValue(context, [0.4])
                 tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old,
-                                                      0.4, s, lambda w: C @ w)
+                                                      0.4, s, lambda w: terms.C @ w)
             elif kind == "impedance":
                 tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, 800.0, 0.0, s,
                                                          800.0)

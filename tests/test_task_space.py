@@ -8,7 +8,7 @@ from hfic_drake.task_space import I_V, X_ROWS, compute_task_space
 
 
 def task_space_at(dynamics, surface, q, qdot):
-    terms = dynamics.evaluate(dynamics.create_context(), q, qdot)
+    terms = dynamics.evaluate(q, qdot)
     return terms, compute_task_space(terms, surface, NULLSPACE_JOINT)
 
 
