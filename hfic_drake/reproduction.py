@@ -72,6 +72,14 @@ TUNING = {"sim1_conventional_pi_tuning": ("sim1_circle_flat", "conventional_pi")
           "exp3_hybrid_pi_tuning": ("exp3_cylinder_fast", "hybrid_pi"),
           "exp4_conventional_pi_tuning": ("exp4_cylinder_variable_force", "conventional_pi"),
           "exp4_hybrid_pi_tuning": ("exp4_cylinder_variable_force", "hybrid_pi")}
+# The second arm (issue 21): Exp. 1 and 3 on the Franka Emika Panda (diagrams/panda/), its PIs
+# tuned by the same sweeps (the LWR's grids) and the same edge rule.
+PANDA = ["panda/exp1_figure_eight_flat", "panda/exp3_cylinder_fast"]
+PANDA_SPEED = "panda/exp3_cylinder_fast"
+PANDA_TUNING = {f"panda_{name}": (f"panda/{scenario}", variant)
+                for name, (scenario, variant) in TUNING.items()
+                if f"panda/{scenario}" in PANDA}
+TUNING.update(PANDA_TUNING)
 TUNING_METRIC = "force_rms_error_N"
 REFERENCE_RUN = ("sim1_circle_flat", "hybrid", 0.5)  # scenario, variant, duration [s]
 REFERENCE_LOGS = ("t", "q", "v", "tau_applied", "normal_force")
@@ -85,6 +93,10 @@ ROBUSTNESS_TABLES = {"robust": robustness.FACTORS_TABLE, "mc": robustness.MONTE_
                      "exp2_real_speed": robustness.speed_table("exp2_arc_flat"),
                      "exp3_real_speed": robustness.speed_table("exp3_cylinder_fast")}
 TABLES.update(ROBUSTNESS_TABLES)
+# The second arm's tables (reproduction/panda/): its claims are judged once they are stored.
+PANDA_TABLES = {"panda_exp1": PANDA[0], "panda_exp3": PANDA_SPEED,
+                "panda_exp3_speed": f"{PANDA_SPEED}_speed_curves"}
+TABLES.update(PANDA_TABLES)
 SEED_LOSS_ONSET = 0.8  # [rad/s] the seed's conventional contact-loss ||qdot|| in Exp. 3
 SEED_HYBRID_TOP = 2.9  # [rad/s] the seed's hybrid ||qdot|| near saturation in Exp. 3
 
@@ -246,18 +258,19 @@ def run_all(results: Path = RESULTS, log=print, workers: int | None = None,
     if only is None or REFERENCE_RUN[0] in only:
         store_reference_run(results)
     with dask_client(workers) as client:
-        for name in [n for n in EXPERIMENTS if only is None or n in only]:
+        for name in [n for n in EXPERIMENTS + PANDA if only is None or n in only]:
             scenario = load_scenario(diagrams_dir() / f"{name}.yaml")
             runs = compare(scenario, log=log, client=client)
             table = {variant: metrics for variant, (_, metrics) in runs.items()}
+            (results / name).parent.mkdir(parents=True, exist_ok=True)
             (results / f"{name}.json").write_text(json.dumps(table, indent=2) + "\n")
             scenario_figure({v: r for v, (r, _) in runs.items()}, scenario, name,
                             results / f"{name}.png")
             log(format_comparison(table))
-        if only is None or SPEED in only:
-            scenario = load_scenario(diagrams_dir() / f"{SPEED}.yaml")
+        for name in [n for n in (SPEED, PANDA_SPEED) if only is None or n in only]:
+            scenario = load_scenario(diagrams_dir() / f"{name}.yaml")
             _write_curves(speed_curves(scenario, list(SPEED_VARIANTS), list(SPEED_SCALES),
-                                       log=log, client=client), SPEED, results, log)
+                                       log=log, client=client), name, results, log)
         for name, scales in ((SENSITIVITY, SENSITIVITY_SCALES),
                              (SENSITIVITY_HYBRID, SENSITIVITY_HYBRID_SCALES)):
             if only is None or name in only:
@@ -414,8 +427,9 @@ def _namespace(value):
 def stored_tables(results: Path = RESULTS) -> dict[str, SimpleNamespace]:
     """The names the criteria use: one per stored table (the robustness study's, once it
     has run)."""
+    optional = set(ROBUSTNESS_TABLES) | set(PANDA_TABLES)
     return {alias: _namespace(_load(results, name)) for alias, name in TABLES.items()
-            if alias not in ROBUSTNESS_TABLES or (results / f"{name}.json").is_file()}
+            if alias not in optional or (results / f"{name}.json").is_file()}
 
 
 CRITERION_BUILTINS = {"__builtins__": {}, "abs": abs, "min": min}
@@ -577,8 +591,6 @@ def claims(t: dict) -> list[Claim]:
     """The seed's Section IV claims with criteria from the seed's own numbers."""
     sim1, exp1, exp2, exp3, exp4, speed = (t["sim1"], t["exp1"], t["exp2"], t["exp3"],
                                            t["exp4"], t["exp3_speed"])
-    compare_cmd = "`hfic compare diagrams/{}.yaml`".format
-    c3, h3 = exp3.conventional, exp3.hybrid
     return [
         Claim("Sim. 1 (Fig. 3): the hybrid law tracks the force with (theoretically) zero "
               "error; dropping qdot in the last term of (19) degrades it",
@@ -603,14 +615,7 @@ def claims(t: dict) -> list[Claim]:
               compare_cmd("sim1_circle_flat"),
               compared=["sim1.hybrid", "sim1.hybrid_double_stiffness",
                         "sim1.hybrid_half_speed"]),
-        Claim("Exp. 1 (Fig. 4): figure-eight at ~0.55 m/s on the flat surface; the hybrid "
-              "force tracking is superior to the conventional one",
-              ["abs(exp1.hybrid.peak_tcp_speed_m_s - 0.55) <= 0.1 * 0.55",
-               f"exp1.hybrid.force_rms_error_N <= 0.5 * {_best_conventional('exp1', exp1)}"],
-              f"peak TCP speed {exp1.hybrid.peak_tcp_speed_m_s:.2f} m/s; force RMS error "
-              f"hybrid {_rms(exp1, 'hybrid')}; baseline {_forms_text(exp1)}",
-              compare_cmd("exp1_figure_eight_flat"), why_not=_baseline_reason(exp1),
-              compared=_runs("exp1", exp1, "hybrid")),
+        exp1_claim("exp1", exp1, "exp1_figure_eight_flat"),
         Claim("Exp. 2 (Fig. 5): force-feedback gains reduce the conventional error; the "
               "hybrid error is lower than the conventional one with and without them",
               ["exp2.conventional_pi.force_rms_error_N < exp2.conventional.force_rms_error_N",
@@ -626,32 +631,7 @@ def claims(t: dict) -> list[Claim]:
               f"has {_rms(exp2, 'hybrid_pi')}",
               compared=["exp2.hybrid", "exp2.hybrid_pi", "exp2.conventional",
                         "exp2.conventional_pi"]),
-        Claim("Exp. 3 (Fig. 6-8): on the cylinder the conventional controller loses contact "
-              "repeatedly in the fast phases (lift-off and impacts), the hybrid one does not",
-              ["exp3.conventional.lift_off_count >= 2", "exp3.hybrid.contact_loss_count == 0",
-               "exp3.hybrid.lift_off_count == 0"],
-              f"conventional (literal eq. (5)): {c3.contact_loss_count} contact-loss phases, "
-              f"{c3.lift_off_count} visible lift-offs, min force {c3.min_force_N:.2f} N, max "
-              f"pad gap {1e3 * c3.max_lift_off_m:.2f} mm; hybrid: {h3.contact_loss_count} "
-              f"phases, min force {h3.min_force_N:.2f} N; force RMS error hybrid "
-              f"{_rms(exp3, 'hybrid')}, baseline {_forms_text(exp3)}; peak ||qdot|| "
-              f"{h3.peak_joint_speed_norm_rad_s:.2f} rad/s",
-              compare_cmd("exp3_cylinder_fast"),
-              why_not=f"the conventional controller's force falls to {c3.min_force_N:.2f} N "
-              f"at worst and its pad rises at most {1e3 * c3.max_lift_off_m:.2f} mm off the "
-              f"surface ({c3.lift_off_count} visible lift-offs): at these joint speeds the "
-              f"coupling that the conventional law neglects does not overcome F_des on "
-              f"this setup (section What it takes to lose contact)",
-              compared=["exp3.conventional", "exp3.hybrid"]),
-        Claim("Exp. 3 (Fig. 8): the conventional controller loses contact from ~0.8 rad/s "
-              "joint-velocity norm (TCP 0.05 m/s, 0.8 rad/s); the hybrid one reaches "
-              "~2.9 rad/s near saturation",
-              fig8_criteria("exp3_speed"), fig8_measured(speed),
-              f"`hfic speed-limit diagrams/{SPEED}.yaml --variants {','.join(SPEED_VARIANTS)} "
-              f"--scales {','.join(f'{x:g}' for x in SPEED_SCALES)}`",
-              why_not=fig8_reason(speed) + " (the setups of the sensitivity study where it "
-              "does, with both controllers' onsets and their ratio: section What it takes "
-              "to lose contact)"),
+        *exp3_claims("exp3", exp3, "exp3_speed", speed, SPEED),
         Claim("Exp. 4 (Fig. 9-10): a desired force varied between 5 and 10 N is tracked on "
               "the curved surface along a complex path",
               ["exp4.hybrid.desired_force_min_N <= 5.0",
@@ -665,7 +645,70 @@ def claims(t: dict) -> list[Claim]:
               f"{_forms_text(exp4)}; observer as the only force source",
               compare_cmd("exp4_cylinder_variable_force"), why_not=_baseline_reason(exp4),
               compared=_runs("exp4", exp4, "hybrid")),
-    ] + (robustness_claims(t) if set(ROBUSTNESS_TABLES) <= set(t) else [])
+    ] + (robustness_claims(t) if set(ROBUSTNESS_TABLES) <= set(t) else []) \
+        + (panda_claims(t) if set(PANDA_TABLES) <= set(t) else [])
+
+
+def compare_cmd(scenario: str) -> str:
+    return f"`hfic compare diagrams/{scenario}.yaml`"
+
+
+def exp1_claim(alias: str, exp1, scenario: str, arm: str = "") -> Claim:
+    """Exp. 1's claim on the table `alias` (`exp1`, or the second arm's, `arm` naming it)."""
+    return Claim(
+        f"{arm}Exp. 1 (Fig. 4): figure-eight at ~0.55 m/s on the flat surface; the hybrid "
+        "force tracking is superior to the conventional one",
+        [f"abs({alias}.hybrid.peak_tcp_speed_m_s - 0.55) <= 0.1 * 0.55",
+         f"{alias}.hybrid.force_rms_error_N <= 0.5 * {_best_conventional(alias, exp1)}"],
+        f"peak TCP speed {exp1.hybrid.peak_tcp_speed_m_s:.2f} m/s; force RMS error "
+        f"hybrid {_rms(exp1, 'hybrid')}; baseline {_forms_text(exp1)}",
+        compare_cmd(scenario), why_not=_baseline_reason(exp1),
+        compared=_runs(alias, exp1, "hybrid"))
+
+
+def exp3_claims(alias: str, exp3, speed_alias: str, speed, scenario: str, arm: str = "",
+                elsewhere: str = " (the setups of the sensitivity study where it does, with "
+                "both controllers' onsets and their ratio: section What it takes to lose "
+                "contact)") -> list[Claim]:
+    """Exp. 3's two claims, contact kept on the cylinder and Fig. 8's speeds, on the tables
+    `alias` and `speed_alias` (Exp. 3's, or the second arm's, `arm` naming it)."""
+    c3, h3 = exp3.conventional, exp3.hybrid
+    return [
+        Claim(f"{arm}Exp. 3 (Fig. 6-8): on the cylinder the conventional controller loses "
+              "contact repeatedly in the fast phases (lift-off and impacts), the hybrid one "
+              "does not",
+              [f"{alias}.conventional.lift_off_count >= 2",
+               f"{alias}.hybrid.contact_loss_count == 0", f"{alias}.hybrid.lift_off_count == 0"],
+              f"conventional (literal eq. (5)): {c3.contact_loss_count} contact-loss phases, "
+              f"{c3.lift_off_count} visible lift-offs, min force {c3.min_force_N:.2f} N, max "
+              f"pad gap {1e3 * c3.max_lift_off_m:.2f} mm; hybrid: {h3.contact_loss_count} "
+              f"phases, min force {h3.min_force_N:.2f} N; force RMS error hybrid "
+              f"{_rms(exp3, 'hybrid')}, baseline {_forms_text(exp3)}; peak ||qdot|| "
+              f"{h3.peak_joint_speed_norm_rad_s:.2f} rad/s",
+              compare_cmd(scenario),
+              why_not=f"the conventional controller's force falls to {c3.min_force_N:.2f} N "
+              f"at worst and its pad rises at most {1e3 * c3.max_lift_off_m:.2f} mm off the "
+              f"surface ({c3.lift_off_count} visible lift-offs): at these joint speeds the "
+              f"coupling that the conventional law neglects does not overcome F_des on "
+              f"this setup" + (" (section What it takes to lose contact)" if elsewhere
+                               else ""),
+              compared=[f"{alias}.conventional", f"{alias}.hybrid"]),
+        Claim(f"{arm}Exp. 3 (Fig. 8): the conventional controller loses contact from "
+              "~0.8 rad/s joint-velocity norm (TCP 0.05 m/s, 0.8 rad/s); the hybrid one "
+              "reaches ~2.9 rad/s near saturation",
+              fig8_criteria(speed_alias), fig8_measured(speed),
+              f"`hfic speed-limit diagrams/{scenario}.yaml --variants "
+              f"{','.join(SPEED_VARIANTS)} --scales {','.join(f'{x:g}' for x in SPEED_SCALES)}`",
+              why_not=fig8_reason(speed) + elsewhere),
+    ]
+
+
+def panda_claims(t: dict) -> list[Claim]:
+    """The same criteria on the second arm's tables (section On a second arm)."""
+    arm = "Panda, "
+    return [exp1_claim("panda_exp1", t["panda_exp1"], PANDA[0], arm),
+            *exp3_claims("panda_exp3", t["panda_exp3"], "panda_exp3_speed",
+                         t["panda_exp3_speed"], PANDA_SPEED, arm, elsewhere="")]
 
 
 # How the robustness claims read the seed's words: a factor "degrades" the force tracking
@@ -1134,6 +1177,51 @@ def _robustness_section(tables: dict, results: Path) -> list[str]:
     return lines
 
 
+PANDA_COMMAND = ("`python -m hfic_drake.reproduction --tune --run --only "
+                 + ",".join(PANDA) + "`")
+
+
+def _panda_section(tables: dict, results: Path) -> list[str]:
+    """Exp. 1 and 3 on the Franka Emika Panda: its tables, speed curves, and the LWR's."""
+    lines = ["## On a second arm", "",
+             "The Franka Emika Panda (`robot.arm: !Panda`, `models/franka_panda.sdf`: "
+             "Franka's modified DH table and joint limits, the link inertials identified by "
+             "Gaz et al., RA-L 2019; docs/scenarios.md, section Arms) runs Exp. 1 and Exp. 3 "
+             "with the LWR's paths, forces, impedance and variants (`diagrams/panda/`), the "
+             "momentum "
+             "observer as the only force source and one tick of measurement delay. Its "
+             "torque loop is ideal: Franka publishes no drive parameters for a "
+             "flexible-joint model, so the Panda runs are closer to the LWR's ideal setting "
+             "than to its realistic robot. Both PIs are tuned on the Panda by the same "
+             "sweeps, grids and edge rule as on the LWR (section Tuning of the force loops, "
+             f"the `panda_` rows). Command: {PANDA_COMMAND}. The claims are judged by the "
+             "same criteria as the LWR's, on the tables `panda_exp1`, `panda_exp3` and "
+             "`panda_exp3_speed` (the `Panda, ` rows of the claims table).", ""]
+    if not set(PANDA_TABLES) <= set(tables):
+        return lines + ["Not run yet.", ""]
+    lines += ["Force RMS error [N] per variant, the LWR's experiment against the Panda's "
+              "(a `(!)` marks a run that left the arm's envelope):", "",
+              "| variant | Exp. 1 LWR | Exp. 1 Panda | Exp. 3 LWR | Exp. 3 Panda |",
+              "|---|---|---|---|---|"]
+
+    def cell(table, variant):
+        run = getattr(table, variant, None)
+        if run is None:
+            return "-"
+        return f"{run.force_rms_error_N:.3f}" + ("" if run.within_envelope else " (!)")
+    variants = [v for v in vars(tables["panda_exp1"]) if hasattr(tables["panda_exp3"], v)]
+    for v in variants:
+        lines.append(f"| {v} | {cell(tables['exp1'], v)} | {cell(tables['panda_exp1'], v)} | "
+                     f"{cell(tables['exp3'], v)} | {cell(tables['panda_exp3'], v)} |")
+    for name in PANDA:
+        lines += ["", f"### {name}", "", f"Figure: `reproduction/{name}.png`.", "", "```",
+                  format_comparison(_load(results, name)), "```"]
+    lines += ["", f"### Speed curves of {PANDA_SPEED}", "",
+              f"Figure: `reproduction/{PANDA_SPEED}_speed_curves.png`.", "", "```",
+              format_speed_curves(stored_curves(PANDA_SPEED, results)), "```", ""]
+    return lines
+
+
 def _tuning_section(results: Path) -> list[str]:
     lines = ["## Tuning of the force loops", "",
              "Each PI is tuned by a recorded sweep, by the same procedure for both controllers "
@@ -1216,6 +1304,7 @@ def render(results: Path = RESULTS) -> str:
     lines += _tuning_section(results)
     lines += _budget_section(results)
     lines += _robustness_section(tables, results)
+    lines += _panda_section(tables, results)
     lines += ["## Tables", ""]
     for name in EXPERIMENTS:
         lines += [f"### {name}", "", "```", format_comparison(_load(results, name)), "```", ""]
@@ -1271,7 +1360,7 @@ def main(argv=None) -> int:
                         help="exit 1 if REPRODUCTION.md differs from the stored results")
     args = parser.parse_args(argv)
     only = None if args.only is None else [n.strip() for n in args.only.split(",")]
-    known = set(EXPERIMENTS) | {SPEED, SENSITIVITY, SENSITIVITY_HYBRID}
+    known = set(EXPERIMENTS) | {SPEED, SENSITIVITY, SENSITIVITY_HYBRID} | set(PANDA)
     if only is not None and not set(only) <= known:
         parser.error(f"--only: unknown {sorted(set(only) - known)}; known: {sorted(known)}")
     if args.tune:

@@ -40,11 +40,14 @@ def test_every_verdict_is_what_its_written_criterion_gives():
               for alias, name in reproduction.TABLES.items()}
     tables = {alias: _attributes(json.loads(path.read_text()))
               for alias, path in stored.items() if path.is_file()}
-    # The robustness study's three claims are rows once all its tables are stored.
+    # The robustness study's three claims, and the second arm's three, are rows once all
+    # their tables are stored.
     robust = set(reproduction.ROBUSTNESS_TABLES) <= set(tables)
+    panda = set(reproduction.PANDA_TABLES) <= set(tables)
     rows = _claim_rows(reproduction.DOCUMENT.read_text())
-    assert len(rows) == 7 + 3 * robust
-    assert set(tables) | set(reproduction.ROBUSTNESS_TABLES) == set(stored)
+    assert len(rows) == 7 + 3 * robust + 3 * panda
+    optional = set(reproduction.ROBUSTNESS_TABLES) | set(reproduction.PANDA_TABLES)
+    assert set(tables) | optional == set(stored)
     verdicts = []
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split(" | ")]

@@ -16,14 +16,12 @@ path: !Lissajous
   ramp_time: 0.5                     # [s]
 desired_force: !ConstantForce {value: 10.0}
 duration: 5.3
-# The PI gains are the LWR's (../exp1_figure_eight_flat.yaml), untuned on the Panda until its
-# recorded sweeps run: diagrams/sweeps/panda_exp1_*_pi_tuning.yaml.
 variants:
   hybrid: "controller: !HybridForceImpedance {}"
   conventional: "controller: !Conventional {}"
   # The same, with its spring-free normal direction damped like a translational one.
   conventional_damped: "controller: !Conventional {normal_damping_stiffness: 1500.0}"
-  # Eq. (6): the damped form with a force PI (untuned: the LWR's gains).
-  conventional_pi: "controller: !Conventional {kp: 1.0, ki: 30.0, normal_damping_stiffness: 1500.0}"
-  # Eq. (20) (untuned: the LWR's gains).
-  hybrid_pi: "controller: !HybridForceImpedance {force_pi: {kp: 1.0, ki: 0.0}}"
+  # Eq. (6): the damped form with a force PI, gains chosen by diagrams/sweeps/panda_exp1_conventional_pi_tuning.yaml.
+  conventional_pi: "controller: !Conventional {kp: 3.0, ki: 100.0, normal_damping_stiffness: 1500.0}"
+  # Eq. (20), gains chosen by diagrams/sweeps/panda_exp1_hybrid_pi_tuning.yaml.
+  hybrid_pi: "controller: !HybridForceImpedance {force_pi: {kp: 3.0, ki: 30.0}}"
