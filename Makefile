@@ -24,7 +24,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py
 
-# Re-simulates Section IV (about 30 minutes on 2 cores) and rewrites REPRODUCTION.md.
+# Re-simulates Section IV, the second arm included (41 minutes on 2 cores from a fresh clone,
+# install and first compilation included), and rewrites REPRODUCTION.md.
 reproduce: $(STAMP)
 	$(BIN)/python -m hfic_drake.reproduction --run
 
