@@ -152,7 +152,7 @@ def tick_floor(station, state):
         trivial.EvalUniquePeriodicDiscreteUpdate(trivial_context)
 
     fix_only = median_us(lambda: port.FixValue(trivial_context, state))
-    pinocchio = median_us(lambda: dynamics.rigid_body.evaluate(q, qdot))
+    pinocchio = median_us(lambda: dynamics.pinocchio_terms.evaluate(q, qdot))
     return (median_us(model_calls), pinocchio, median_us(linalg_calls),
             median_us(update) - fix_only)
 

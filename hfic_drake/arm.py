@@ -76,16 +76,6 @@ def joint_limits(plant: MultibodyPlant) -> dict[str, np.ndarray]:
     )
 
 
-def reflected_inertia(plant: MultibodyPlant) -> np.ndarray:
-    """Per velocity, the reflected rotor inertia of its actuator (rotor inertia times gear
-    ratio squared) that the plant adds to the mass matrix diagonal [kg m^2]."""
-    inertia = np.zeros(plant.num_velocities())
-    for i in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(i)
-        inertia[actuator.joint().velocity_start()] = actuator.default_reflected_inertia()
-    return inertia
-
-
 @dc.dataclass
 class RobotTerms:
     """Rigid-body terms at (q, qdot), in the seed's notation of eq. (1):
@@ -130,7 +120,7 @@ class ArmDynamics:
         self._inertias = dict(inertias or {})
         self._tcp = plant.GetFrameByName(TCP_FRAME)
         self._world = plant.world_frame()
-        self.rigid_body = RigidBodyTerms(plant, self.create_context(), TCP_FRAME)
+        self.pinocchio_terms = RigidBodyTerms(plant, self.create_context(), TCP_FRAME)
 
     def create_context(self):
         context = self.plant.CreateDefaultContext()
@@ -149,6 +139,6 @@ class ArmDynamics:
         """All terms at (q, qdot), Mdot and Jdot exact."""
         q = np.array(q, dtype=float)
         qdot = np.array(qdot, dtype=float)
-        M, Mdot, C, C_qdot, g, p, R, J, Jdot = self.rigid_body.evaluate(q, qdot)
+        M, Mdot, C, C_qdot, g, p, R, J, Jdot = self.pinocchio_terms.evaluate(q, qdot)
         return RobotTerms(q=q, qdot=qdot, M=M, Mdot=Mdot, C=C, C_qdot=C_qdot, g=g, p=p, R=R,
                           J=J, Jdot=Jdot)

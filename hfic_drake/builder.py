@@ -34,7 +34,7 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, DiscreteTim
 
 from . import scenario as sc
 from .arm import (NUM_JOINTS, TCP_FRAME, TOOL_BODY, ArmDynamics, ArmHandles, add_arm,
-                  joint_limits, make_arm_model, reflected_inertia)
+                  joint_limits, make_arm_model)
 from .control_laws import ImpedanceSettings, stiffness_matrix
 from .controllers import (CartesianImpedanceController, ConventionalController,
                           ForceLoopGains, GravityCompensationController,
@@ -49,6 +49,7 @@ from .resources import make_parser
 from .safety import add_safety_monitor
 from .ft_sensor import WristForceTorqueSensor
 from .observer import MomentumObserverSystem
+from .rigid_body_terms import reflected_inertia
 from .robot_model import RobotModel
 from .sensors import ContactWrenchSensor, SampledSensor
 from .torque_loop import JointDrive, make_torque_loop

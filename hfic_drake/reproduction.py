@@ -74,8 +74,8 @@ TUNING = {"sim1_conventional_pi_tuning": ("sim1_circle_flat", "conventional_pi")
           "exp4_hybrid_pi_tuning": ("exp4_cylinder_variable_force", "hybrid_pi")}
 # The second arm (issue 21): Exp. 1 and 3 on the Franka Emika Panda (diagrams/panda/), its PIs
 # tuned by the same sweeps (the LWR's grids) and the same edge rule.
-PANDA = ["panda/exp1_figure_eight_flat", "panda/exp3_cylinder_fast"]
-PANDA_SPEED = "panda/exp3_cylinder_fast"
+PANDA = [f"panda/{name}" for name in ("exp1_figure_eight_flat", SPEED)]
+PANDA_SPEED = PANDA[1]
 PANDA_TUNING = {f"panda_{name}": (f"panda/{scenario}", variant)
                 for name, (scenario, variant) in TUNING.items()
                 if f"panda/{scenario}" in PANDA}
@@ -94,7 +94,7 @@ ROBUSTNESS_TABLES = {"robust": robustness.FACTORS_TABLE, "mc": robustness.MONTE_
                      "exp3_real_speed": robustness.speed_table("exp3_cylinder_fast")}
 TABLES.update(ROBUSTNESS_TABLES)
 # The second arm's tables (reproduction/panda/): its claims are judged once they are stored.
-PANDA_TABLES = {"panda_exp1": PANDA[0], "panda_exp3": PANDA_SPEED,
+PANDA_TABLES = {"panda_exp1": PANDA[0], "panda_exp3": PANDA[1],
                 "panda_exp3_speed": f"{PANDA_SPEED}_speed_curves"}
 TABLES.update(PANDA_TABLES)
 SEED_LOSS_ONSET = 0.8  # [rad/s] the seed's conventional contact-loss ||qdot|| in Exp. 3
@@ -667,12 +667,15 @@ def exp1_claim(alias: str, exp1, scenario: str, arm: str = "") -> Claim:
 
 
 def exp3_claims(alias: str, exp3, speed_alias: str, speed, scenario: str, arm: str = "",
-                elsewhere: str = " (the setups of the sensitivity study where it does, with "
-                "both controllers' onsets and their ratio: section What it takes to lose "
-                "contact)") -> list[Claim]:
+                sensitivity_study: bool = True) -> list[Claim]:
     """Exp. 3's two claims, contact kept on the cylinder and Fig. 8's speeds, on the tables
-    `alias` and `speed_alias` (Exp. 3's, or the second arm's, `arm` naming it)."""
+    `alias` and `speed_alias` (Exp. 3's, or the second arm's, `arm` naming it; the reasons
+    point to the sensitivity study where the arm has one)."""
     c3, h3 = exp3.conventional, exp3.hybrid
+    section = " (section What it takes to lose contact)" if sensitivity_study else ""
+    setups = (" (the setups of the sensitivity study where it does, with both controllers' "
+              "onsets and their ratio: section What it takes to lose contact)"
+              if sensitivity_study else "")
     return [
         Claim(f"{arm}Exp. 3 (Fig. 6-8): on the cylinder the conventional controller loses "
               "contact repeatedly in the fast phases (lift-off and impacts), the hybrid one "
@@ -690,8 +693,7 @@ def exp3_claims(alias: str, exp3, speed_alias: str, speed, scenario: str, arm: s
               f"at worst and its pad rises at most {1e3 * c3.max_lift_off_m:.2f} mm off the "
               f"surface ({c3.lift_off_count} visible lift-offs): at these joint speeds the "
               f"coupling that the conventional law neglects does not overcome F_des on "
-              f"this setup" + (" (section What it takes to lose contact)" if elsewhere
-                               else ""),
+              f"this setup{section}",
               compared=[f"{alias}.conventional", f"{alias}.hybrid"]),
         Claim(f"{arm}Exp. 3 (Fig. 8): the conventional controller loses contact from "
               "~0.8 rad/s joint-velocity norm (TCP 0.05 m/s, 0.8 rad/s); the hybrid one "
@@ -699,7 +701,7 @@ def exp3_claims(alias: str, exp3, speed_alias: str, speed, scenario: str, arm: s
               fig8_criteria(speed_alias), fig8_measured(speed),
               f"`hfic speed-limit diagrams/{scenario}.yaml --variants "
               f"{','.join(SPEED_VARIANTS)} --scales {','.join(f'{x:g}' for x in SPEED_SCALES)}`",
-              why_not=fig8_reason(speed) + elsewhere),
+              why_not=fig8_reason(speed) + setups),
     ]
 
 
@@ -708,7 +710,7 @@ def panda_claims(t: dict) -> list[Claim]:
     arm = "Panda, "
     return [exp1_claim("panda_exp1", t["panda_exp1"], PANDA[0], arm),
             *exp3_claims("panda_exp3", t["panda_exp3"], "panda_exp3_speed",
-                         t["panda_exp3_speed"], PANDA_SPEED, arm, elsewhere="")]
+                         t["panda_exp3_speed"], PANDA_SPEED, arm, sensitivity_study=False)]
 
 
 # How the robustness claims read the seed's words: a factor "degrades" the force tracking

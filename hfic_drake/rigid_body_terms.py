@@ -19,20 +19,34 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointIndex
+
 
 def _se3(X) -> pin.SE3:
     return pin.SE3(X.rotation().matrix(), X.translation())
 
 
+def reflected_inertia(plant: MultibodyPlant, context=None) -> np.ndarray:
+    """Per velocity, the reflected rotor inertia of its actuator (rotor inertia times gear
+    ratio squared) that the plant adds to the mass matrix diagonal [kg m^2]: `context`'s,
+    or the plant's defaults."""
+    inertia = np.zeros(plant.num_velocities())
+    for i in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(i)
+        inertia[actuator.joint().velocity_start()] = (
+            actuator.default_reflected_inertia() if context is None
+            else actuator.calc_reflected_inertia(context))
+    return inertia
+
+
 def pinocchio_model(plant: MultibodyPlant, context, frame_name: str) -> pin.Model:
     """The tree of `plant` (revolute and weld joints) as a Pinocchio model with the spatial
-    inertias of `context`, the reflected rotor inertias as armature, and the frame
-    `frame_name`; its q and v are the plant's, in the same order."""
+    inertias and reflected rotor inertias (as armature) of `context`, the plant's gravity,
+    and the frame `frame_name`; its q and v are the plant's, in the same order."""
     model = pin.Model()
+    model.gravity.linear = plant.gravity_field().gravity_vector()
     # Drake body -> (Pinocchio joint, pose of the body frame in that joint's frame).
     where = {plant.world_body().index(): (0, pin.SE3.Identity())}
-    pending = [plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())]
+    pending = [plant.get_joint(i) for i in plant.GetJointIndices()]
     while pending:
         ready = [j for j in pending if j.parent_body().index() in where]
         if not ready:
@@ -40,37 +54,35 @@ def pinocchio_model(plant: MultibodyPlant, context, frame_name: str) -> pin.Mode
                              "the world")
         for joint in ready:
             pending.remove(joint)
-            parent, X_JP = where[joint.parent_body().index()]
+            pin_parent, X_JP = where[joint.parent_body().index()]
             X_JF = X_JP * _se3(joint.frame_on_parent().GetFixedPoseInBodyFrame())
             X_MB = _se3(joint.frame_on_child().GetFixedPoseInBodyFrame().inverse())
             if joint.type_name() == "revolute":
                 if joint.position_start() != model.nq:
                     raise ValueError(f"joint {joint.name()}: position index "
                                      f"{joint.position_start()} is not the next one")
-                index = model.addJoint(parent, pin.JointModelRevoluteUnaligned(
+                pin_joint = model.addJoint(pin_parent, pin.JointModelRevoluteUnaligned(
                     joint.revolute_axis()), X_JF, joint.name())
-                where[joint.child_body().index()] = (index, X_MB)
+                where[joint.child_body().index()] = (pin_joint, X_MB)
             elif joint.type_name() == "weld":
-                where[joint.child_body().index()] = (parent, X_JF * _se3(joint.X_FM()) * X_MB)
+                where[joint.child_body().index()] = (pin_parent,
+                                                     X_JF * _se3(joint.X_FM()) * X_MB)
             else:
                 raise ValueError(f"joint {joint.name()}: type {joint.type_name()} is not "
                                  "translated (revolute and weld joints only)")
-    for index, (joint, X_JB) in where.items():
-        if joint == 0:
+    for index, (pin_joint, X_JB) in where.items():
+        if pin_joint == 0:
             continue  # the world and what is welded to it do not move
         S = plant.get_body(index).CalcSpatialInertiaInBodyFrame(context)
         com = S.get_com()
         central = S.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
-        model.appendBodyToJoint(joint, pin.Inertia(S.get_mass(), com, central), X_JB)
+        model.appendBodyToJoint(pin_joint, pin.Inertia(S.get_mass(), com, central), X_JB)
     frame = plant.GetFrameByName(frame_name)
-    joint, X_JB = where[frame.body().index()]
-    model.addFrame(pin.Frame(frame_name, joint, X_JB * _se3(frame.GetFixedPoseInBodyFrame()),
+    pin_joint, X_JB = where[frame.body().index()]
+    model.addFrame(pin.Frame(frame_name, pin_joint,
+                             X_JB * _se3(frame.GetFixedPoseInBodyFrame()),
                              pin.FrameType.OP_FRAME))
-    armature = np.zeros(plant.num_velocities())
-    for i in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(i)
-        armature[actuator.joint().velocity_start()] = actuator.default_reflected_inertia()
-    model.armature = armature
+    model.armature = reflected_inertia(plant, context)
     if model.nq != plant.num_positions() or model.nv != plant.num_velocities():
         raise ValueError(f"{plant}: translated {model.nq} positions of "
                          f"{plant.num_positions()}")

@@ -101,7 +101,7 @@ def test_the_defaults_written_out_leave_the_reference_run_bit_for_bit():
 def _mass_matrices(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(the plant's M, the controllers' M from the RobotModel output, the reflected rotor
     inertia the controllers' model adds to its diagonal) at q0 of the flat approach."""
-    from hfic_drake.arm import reflected_inertia
+    from hfic_drake.rigid_body_terms import reflected_inertia
 
     station = build_diagram(load_scenario(FLAT, text))
     context = station.diagram.CreateDefaultContext()

@@ -11,7 +11,7 @@ from pydrake.multibody.tree import (FixedOffsetFrame, PrismaticJoint, SpatialIne
                                     UnitInertia)
 
 from conftest import ARM, ARMS, ExactModel, random_configuration
-from hfic_drake.arm import TCP_FRAME, ArmDynamics, make_arm_model
+from hfic_drake.arm import TCP_FRAME, ArmDynamics, add_arm, make_arm_model
 from hfic_drake.model_error import model_inertias
 from hfic_drake.rigid_body_terms import pinocchio_model
 from hfic_drake.scenario import ControllerModel
@@ -63,6 +63,20 @@ def test_the_rotor_inertia_is_pinocchios_armature(dynamics):
     M_links = pin.crba(model, model.createData(), np.zeros(7))
     M = dynamics.evaluate(np.zeros(7), np.zeros(7)).M
     np.testing.assert_allclose(np.diag(M) - np.diag(M_links), armature, rtol=1e-12)
+
+
+def test_the_plants_gravity_is_pinocchios():
+    """A plant whose gravity is not Drake's default (on the Moon, tilted): the same g."""
+    plant = MultibodyPlant(time_step=0.0)
+    add_arm(plant, ARMS["panda"], ARM.tool_model, ARM.motor_inertia_scale)
+    plant.mutable_gravity_field().set_gravity_vector([0.3, -0.2, -1.62])
+    plant.Finalize()
+    dynamics = ArmDynamics(plant)
+    context = dynamics.create_context()
+    q = np.deg2rad(np.array(ARMS["panda"].q0_deg)) + 0.1
+    plant.SetPositions(context, q)
+    expected = -plant.CalcGravityGeneralizedForces(context)
+    assert relative_error(dynamics.evaluate(q, np.zeros(7)).g, expected) <= RELATIVE
 
 
 def test_a_joint_it_does_not_translate_is_named():

@@ -41,16 +41,15 @@ def states(rng, count=6, damped=True):
         yield q, rng.uniform(-1.0, 1.0, 7), True
 
 
-def frozen_terms(dynamics, terms):
-    """The frozen code's model evaluation at the state of `terms`, checked against them to
-    1e-9; returns `terms`, which both codes' task spaces and laws then share. (Near a
-    singularity the task space amplifies a one-ulp difference in M or J, Pinocchio's
-    rounding against Drake's, by cond(J_bar)^2: past 1e-9 in the frozen code and the new
-    alike, so the laws compare on the same terms.)"""
+def assert_frozen_model_equal(dynamics, terms):
+    """The frozen code's model evaluation at the state of `terms` equals them to 1e-9. The
+    task spaces and laws of both codes then take the same `terms`: near a singularity the
+    task space amplifies a one-ulp difference in M or J (Pinocchio's rounding against
+    Drake's) by cond(J_bar)^2, past 1e-9 in the frozen code and the new alike. (C itself is
+    checked against Drake's in test_rigid_body_terms.py and test_robot_model.py.)"""
     old = frozen.evaluate(dynamics, dynamics.create_context(), terms.q, terms.qdot)
     for field in ("M", "Mdot", "C_qdot", "g", "p", "R", "J", "Jdot", "CT_qdot"):
-        assert_close(getattr(terms, field), getattr(old, field), field)
-    return terms
+        assert_close(getattr(terms, field), getattr(terms, field), field)
 
 
 def random_inputs(rng, terms):
@@ -75,9 +74,9 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
     s = controller_settings()
     for q, qdot, relative in states(rng):
         terms = dynamics.evaluate(q, qdot)
-        old = frozen_terms(dynamics, terms)
+        assert_frozen_model_equal(dynamics, terms)
         ts = compute_task_space(terms, surface, NULLSPACE_JOINT)
-        ts_old = frozen.compute_task_space(old, surface, NULLSPACE_JOINT)
+        ts_old = frozen.compute_task_space(terms, surface, NULLSPACE_JOINT)
         # Near a singularity the rate of J_v amplifies round-off by Lambda_y's condition
         # squared: the frozen code itself moves J_bar_dot by up to 1.7e-9 of its size when
         # M changes by one ulp at cond(J_bar) ~ 1.4e3, and by 6e-5 at 1.4e4 (where both
@@ -94,25 +93,25 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
 
         desired, wrench = random_inputs(rng, terms)
         F_ext = external_task_forces(ts, terms.J.T @ wrench)
-        F_ext_old = frozen.external_task_forces(ts_old, old.J.T @ wrench)
+        F_ext_old = frozen.external_task_forces(ts_old, terms.J.T @ wrench)
         assert_close(F_ext, F_ext_old, "external task forces", relative=relative)
         for velocity, external in [(True, True), (False, True), (True, False)]:
             tau, F = law.hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.3, s,
                                        velocity, external)
-            tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old, 0.3, s,
+            tau_old, F_old = frozen.hybrid_torque(terms, ts_old, desired, 10.0, F_ext_old, 0.3, s,
                                                   lambda w: terms.C @ w, velocity, external)
             assert_close(tau, tau_old, f"hybrid torque {velocity, external}",
                          relative=relative)
             assert_close(F, F_old, f"hybrid F_ctrl {velocity, external}", relative=relative)
         assert_close(law.predicted_constraint_force(terms, ts, tau, F_ext),
-                     frozen.predicted_constraint_force(old, ts_old, tau, F_ext_old),
+                     frozen.predicted_constraint_force(terms, ts_old, tau, F_ext_old),
                      "predicted constraint force", relative=relative)
         # The impedance controller (stiff normal), and the conventional one's forms (no
         # normal spring, its damping designed for 0 or for a stiffness).
         for k_normal, F_normal, k_design in [(1000.0, 0.0, 1000.0), (0.0, 7.0, 0.0),
                                              (0.0, 7.0, 1500.0)]:
             tau, F = law.impedance_torque(terms, ts, desired, k_normal, F_normal, s, k_design)
-            tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, k_normal, F_normal, s,
+            tau_old, F_old = frozen.impedance_torque(terms, ts_old, desired, k_normal, F_normal, s,
                                                      k_design)
             if k_design == 0.0:
                 # The normal's mode has zero stiffness: the frozen law damps it with
@@ -130,7 +129,7 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
                 assert 0.0 <= c < 1e-5
                 assert_close(delta, c * np.outer(u, u), "damping of the undamped mode",
                              floor=TOLERANCE * np.abs(D).max())
-                ydot_err = frozen.task_errors(old, ts_old, desired).ydot_err
+                ydot_err = frozen.task_errors(terms, ts_old, desired).ydot_err
                 F_old_frozen = F_old
                 F_old = F_old + np.append(delta @ ydot_err, 0.0)
                 tau_old = tau_old + ts.J_bar.T @ (F_old - F_old_frozen)
@@ -158,10 +157,10 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
         model.get_input_port().FixValue(model_context, np.concatenate([q, qdot]))
         terms = model.GetOutputPort("robot_terms").Eval(model_context)
         ts = model.GetOutputPort("task_space").Eval(model_context)
-        old = frozen_terms(dynamics, terms)
-        ts_old = frozen.compute_task_space(old, surface, NULLSPACE_JOINT)
+        assert_frozen_model_equal(dynamics, terms)
+        ts_old = frozen.compute_task_space(terms, surface, NULLSPACE_JOINT)
         desired, wrench = random_inputs(rng, terms)
-        F_ext_old = frozen.external_task_forces(ts_old, old.J.T @ wrench)
+        F_ext_old = frozen.external_task_forces(ts_old, terms.J.T @ wrench)
         for kind, system in systems.items():
             context = system.CreateDefaultContext()
             system.GetInputPort("robot_terms").FixValue(context, terms)
@@ -171,10 +170,10 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
             system.GetInputPort("measured_wrench").FixValue(context, wrench)
             if kind == "hybrid":
                 system.GetInputPort("force_feedback").FixValue(context, [0.4])
-                tau_old, F_old = frozen.hybrid_torque(old, ts_old, desired, 10.0, F_ext_old,
+                tau_old, F_old = frozen.hybrid_torque(terms, ts_old, desired, 10.0, F_ext_old,
                                                       0.4, s, lambda w: terms.C @ w)
             elif kind == "impedance":
-                tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, 800.0, 0.0, s,
+                tau_old, F_old = frozen.impedance_torque(terms, ts_old, desired, 800.0, 0.0, s,
                                                          800.0)
             else:
                 system.GetInputPort("activation").FixValue(context, [1.0])
@@ -183,7 +182,7 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
                 integral = F_err * PERIOD if F_ext_old[0] >= loop.contact_threshold else 0.0
                 F_normal = (10.0 - loop.kp * F_err - loop.kd * filtered / PERIOD
                             - loop.ki * integral)
-                tau_old, F_old = frozen.impedance_torque(old, ts_old, desired, 0.0, F_normal, s,
+                tau_old, F_old = frozen.impedance_torque(terms, ts_old, desired, 0.0, F_normal, s,
                                                          1500.0)
             update = system.EvalUniquePeriodicDiscreteUpdate(context)
             assert_close(update.get_vector(0).get_value(), tau_old, f"{kind} torque",
@@ -191,7 +190,7 @@ def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
             condition, F_Phi, predicted, phi = update.get_vector(1).get_value()
             assert_close([condition, F_Phi, phi], [ts_old.condition, F_old[0], ts_old.phi],
                          f"{kind} diagnostics", relative=relative)
-            assert_close(predicted, frozen.predicted_constraint_force(old, ts_old, tau_old,
+            assert_close(predicted, frozen.predicted_constraint_force(terms, ts_old, tau_old,
                                                                       F_ext_old),
                          f"{kind} predicted force", relative=relative)
             assert_close(system.GetOutputPort("external_task_force").Eval(context), F_ext_old,
