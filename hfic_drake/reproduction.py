@@ -425,8 +425,8 @@ def _namespace(value):
 
 
 def stored_tables(results: Path = RESULTS) -> dict[str, SimpleNamespace]:
-    """The names the criteria use: one per stored table (the robustness study's, once it
-    has run)."""
+    """The names the criteria use: one per stored table (the robustness study's and the
+    second arm's, once they have run)."""
     optional = set(ROBUSTNESS_TABLES) | set(PANDA_TABLES)
     return {alias: _namespace(_load(results, name)) for alias, name in TABLES.items()
             if alias not in optional or (results / f"{name}.json").is_file()}
@@ -1190,8 +1190,7 @@ def _panda_section(tables: dict, results: Path) -> list[str]:
              "Franka's modified DH table and joint limits, the link inertials identified by "
              "Gaz et al., RA-L 2019; docs/scenarios.md, section Arms) runs Exp. 1 and Exp. 3 "
              "with the LWR's paths, forces, impedance and variants (`diagrams/panda/`), the "
-             "momentum "
-             "observer as the only force source and one tick of measurement delay. Its "
+             "momentum observer as the only force source and one tick of measurement delay. Its "
              "torque loop is ideal: Franka publishes no drive parameters for a "
              "flexible-joint model, so the Panda runs are closer to the LWR's ideal setting "
              "than to its realistic robot. Both PIs are tuned on the Panda by the same "

@@ -4,9 +4,9 @@ The simulated plant and the controllers' model stay Drake's (`arm.make_arm_model
 module translates that model plant, with the inertias of one of its contexts (the
 controllers' model error included), joint by joint into a Pinocchio model once, before the
 run. Per tick, Pinocchio's recursive algorithms then give every term with a handful of
-calls, Mdot and Jdot exactly (Drake gives neither: they were differences of four mass
-matrices and Jacobians), and the whole Christoffel matrix C, so that C w for any w is a
-matrix product (`benchmarks/bench_floor.py` prints both costs;
+calls, Mdot and Jdot exactly (Drake gives neither: they were finite differences of mass
+matrices and Jacobians at four displaced states), and the whole Christoffel matrix C, so
+that C w for any w is a matrix product (`benchmarks/bench_floor.py` prints both costs;
 `tests/test_rigid_body_terms.py` checks every term against Drake's to 1e-9 relative).
 
 Conventions translated here: Drake's spatial velocity is [omega; v], Pinocchio's [v; omega];
