@@ -108,10 +108,14 @@ def callbacks_per_tick(scenario, period: float) -> float:
     return count[0] / (COUNT_WINDOW / period)
 
 
-def median_us(f, n: int = 2000) -> float:
+def median_us(f, n: int = 2000, before=None) -> float:
+    """The median wall time of f() [us] over n calls after one warm-up; `before(i)`, if
+    given, runs untimed before the i-th call (e.g. to fix a new input)."""
     f()
     times = []
-    for _ in range(n):
+    for i in range(n):
+        if before is not None:
+            before(i)
         start = time.perf_counter()
         f()
         times.append(time.perf_counter() - start)
