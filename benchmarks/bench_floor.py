@@ -35,13 +35,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem
 
 from bench_sim import SCENARIOS, anchor_diagram, cpu_per_second
-from hfic_drake.arm import NUM_JOINTS
-from hfic_drake.builder import build_diagram
-from hfic_drake.compare import variant_scenario
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import FlexibleJoint, torque_loop_of
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.torque_loop import JointDrive, make_torque_loop
+from hfic_drake.model.arm import NUM_JOINTS
+from hfic_drake.runs.compare import variant_scenario
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.scenario.schema import FlexibleJoint, torque_loop_of
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.systems.torque_loop import JointDrive, make_torque_loop
 
 COUNT_WINDOW = 0.2  # [s] of the path over which the callbacks are counted
 

@@ -24,12 +24,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource, ZeroOrderHold
 from pydrake.trajectories import PiecewisePolynomial
 
-from hfic_drake.arm import NUM_JOINTS, make_arm_model
-from hfic_drake.builder import add_scene, build_diagram
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.compare import variant_scenario
-from hfic_drake.scenario import FlexibleJoint, torque_loop_of
-from hfic_drake.scenario_loader import load_scenario
+from hfic_drake.model.arm import NUM_JOINTS, make_arm_model
+from hfic_drake.runs.compare import variant_scenario
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.scenario.schema import FlexibleJoint, torque_loop_of
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.scene import add_scene
 
 SCENARIOS = ("sim1_circle_flat", "exp3_cylinder_fast")
 

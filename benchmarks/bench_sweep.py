@@ -16,10 +16,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from hfic_drake.builder import build_diagram
-from hfic_drake.executor import dask_client, scenario_from_text
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.sweep import SweepResult, load_sweep, run_sweep
+from hfic_drake.runs.executor import dask_client, scenario_from_text
+from hfic_drake.runs.sweep import SweepResult, load_sweep, run_sweep
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.builder import build_diagram
 
 
 def warm_up(scenario_yaml: str) -> None:

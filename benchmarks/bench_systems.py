@@ -19,14 +19,15 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from bench_floor import median_us
-from hfic_drake import (activation, controllers, force_pi, observer, robot_model, safety,
-                        sensors, trajectories)
-from hfic_drake.arm import NUM_JOINTS
-from hfic_drake.builder import build_diagram
-from hfic_drake.compare import variant_scenario
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.task_space import compute_task_space
+from hfic_drake.control import activation, controllers, force_pi, robot_model
+from hfic_drake.model import paths as trajectories
+from hfic_drake.model.arm import NUM_JOINTS
+from hfic_drake.model.task_space import compute_task_space
+from hfic_drake.runs.compare import variant_scenario
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.systems import observer, safety, sensors
 
 SCENARIOS = ("sim1_circle_flat", "exp3_cylinder_fast")
 WINDOW = 1.0  # [s] of the path

@@ -36,11 +36,11 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from hfic_drake.arm import TCP_FRAME, TOOL_BODY
-from hfic_drake.builder import build_diagram
-from hfic_drake.resources import diagrams_dir, make_parser, models_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import run_station
+from hfic_drake.model.arm import TCP_FRAME, TOOL_BODY
+from hfic_drake.scenario.resources import diagrams_dir, make_parser, models_dir
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import run_station
 
 PAD_HINTS = [0.003, 0.004, 0.005, 0.0075, 0.01]  # [m], finest first
 CYLINDER_HINTS = [0.001, 0.002, 0.004, 0.008]  # [m], finest first

@@ -34,15 +34,17 @@ import threading
 import time
 from pathlib import Path
 
-from . import interrupts
-from .metrics import summary
-from .report import format_comparison, format_summary
-from .resources import diagrams_dir
-from .executor import TasksInterrupted
-from .robot_model import SingularityError
-from .scenario import DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, range_error
-from .scenario_loader import dump_scenario, load_scenario
-from .simulation import Interrupted, StopKind, scenario_hash
+from .analysis.metrics import summary
+from .analysis.report import format_comparison, format_summary
+from .control.robot_model import SingularityError
+from .runs.executor import TasksInterrupted
+from .scenario.loader import dump_scenario
+from .scenario.resources import diagrams_dir
+from .scenario.schema import DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, range_error
+from .station import interrupts
+from .station.preflight import load_scenario
+from .station.results import StopKind, scenario_hash
+from .station.simulation import Interrupted
 
 EXIT_NUMERICAL_FAULT, EXIT_USER_ERROR, EXIT_SAFETY, EXIT_INTERRUPTED = 1, 2, 3, 130
 _SHOWN_VIOLATIONS = 20  # lines of the warning block; --json has them all
@@ -144,7 +146,7 @@ def _report_violations(name: str, result) -> None:
     violations = result.violations
     if not violations:
         return
-    from .safety import Violation
+    from .systems.safety import Violation
 
     print(f"hfic: warning: {name}: {len(violations)} safety limit violation(s) "
           f"(safety.on_limit: {'stop' if result.partial else 'warn'}):", file=sys.stderr)
@@ -170,10 +172,10 @@ def _safety_exit(args, results: dict) -> int:
 
 
 def _compare(args) -> int:
-    from .compare import compare
-    from .figures import scenario_figure
+    from .runs.compare import compare
+    from .analysis.figures import scenario_figure
 
-    from .compare import variant_scenario
+    from .runs.compare import variant_scenario
 
     scenario = _load(args)
     names = _variants(args, scenario)
@@ -233,10 +235,10 @@ def _ratio(text: str | None, names: list[str]) -> tuple[str, str]:
 
 
 def _speed_limit(args) -> int:
-    from .compare import speed_curves, variant_scenario
-    from .preflight import check_models
-    from .report import save_speed_curves
-    from .speed_study import format_speed_curves
+    from .runs.compare import speed_curves, variant_scenario
+    from .station.preflight import check_models
+    from .analysis.report import save_speed_curves
+    from .analysis.speed_study import format_speed_curves
 
     scales = _scales(args.scales)
     scenario = _load(args)
@@ -267,7 +269,7 @@ def _parallel(args, in_process: bool = False):
     """(Dask client, stop event), or (None, None) with `--workers 0` or `in_process`: then
     the runs are made in this process, and Ctrl-C is Python's KeyboardInterrupt. On Dask,
     SIGINT and SIGTERM end the runs in flight (TasksInterrupted, exit code 130)."""
-    from .executor import dask_client, stop_on_signals
+    from .runs.executor import dask_client, stop_on_signals
 
     if args.workers is not None and args.workers < 0:
         raise ScenarioError(f"--workers must be 0 (this process) or more, got {args.workers}")
@@ -297,7 +299,7 @@ def _add_overwrite_argument(parser):
 def _sweep(args) -> int:
     if args.paths[0] == "plot":
         return _sweep_plot(args)
-    from .sweep import VALIDITY_METRICS, SweepResult, best_points, load_sweep, run_sweep
+    from .runs.sweep import SweepResult, VALIDITY_METRICS, best_points, load_sweep, run_sweep
 
     if len(args.paths) != 1:
         raise ScenarioError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
@@ -356,8 +358,8 @@ def _sweep(args) -> int:
 
 
 def _sweep_plot(args) -> int:
-    from . import sweep_figures
-    from .sweep import SweepResult
+    from .analysis import sweep_figures
+    from .runs.sweep import SweepResult
 
     if len(args.paths) != 2:
         raise ScenarioError("usage: hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] "
@@ -400,11 +402,11 @@ def _sweep_plot(args) -> int:
 
 def _schema(args) -> int:
     if args.markdown:
-        from .schema_reference import markdown
+        from .scenario.reference import markdown
 
         print(markdown(), end="")
     else:
-        from .schema_reference import default_yaml
+        from .scenario.reference import default_yaml
 
         print(default_yaml(), end="")
     return 0
@@ -421,9 +423,9 @@ def _add_scenario_arguments(parser):
 
 def _run(args) -> int:
     # Imported here so that `hfic --help` answers without loading Drake's systems.
-    from .simulation import simulate
+    from .station.simulation import simulate
 
-    from . import visualization
+    from .systems import visualization
 
     scenario = _load(args)
     log_path = _log_path(args, dump_scenario(scenario))
@@ -481,7 +483,7 @@ def _controller_label(scenario) -> str:
 def _log_path(args, scenario_yaml: str, variant: str = "") -> Path:
     """OUT/<scenario file>_<label>_<hash>.npz: the label is the variant, or else the
     scenario's controller; the hash is of the effective scenario."""
-    from .executor import scenario_from_text
+    from .runs.executor import scenario_from_text
 
     label = variant or _controller_label(scenario_from_text(scenario_yaml))
     stem = Path(args.scenario).stem

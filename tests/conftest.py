@@ -18,13 +18,13 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
 from pydrake.trajectories import PiecewisePolynomial
 
-from hfic_drake import control_laws as law
-from hfic_drake.arm import (TCP_FRAME, TOOL_BODY, ArmDynamics, RobotTerms, add_arm,
-                            make_arm_model)
-from hfic_drake.control_laws import ImpedanceSettings
-from hfic_drake.resources import make_parser
-from hfic_drake.scenario import Lwr4Plus, Panda, Robot
-from hfic_drake.surfaces import CylinderGeometry, PlaneGeometry, SphereGeometry
+from hfic_drake.control import laws as law
+from hfic_drake.control.laws import ImpedanceSettings
+from hfic_drake.model.arm import (ArmDynamics, RobotTerms, TCP_FRAME, TOOL_BODY, add_arm,
+                                  make_arm_model)
+from hfic_drake.model.surfaces import CylinderGeometry, PlaneGeometry, SphereGeometry
+from hfic_drake.scenario.resources import make_parser
+from hfic_drake.scenario.schema import Lwr4Plus, Panda, Robot
 
 ARM = Robot()
 ARMS = {"lwr4plus": Lwr4Plus(), "panda": Panda()}  # every arm entry, for the law tests

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from hfic_drake.arm import RobotTerms
+from hfic_drake.model.arm import RobotTerms
 
 NUM_TASK = 6
 I_PHI = 0

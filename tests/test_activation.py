@@ -10,15 +10,15 @@ from pydrake.systems.primitives import (ConstantValueSource, ConstantVectorSourc
 from pydrake.trajectories import PiecewisePolynomial
 
 from conftest import ARM, NULLSPACE_JOINT, SURFACES, controller_settings
-from hfic_drake.activation import (ActivationBlender, ActivationSettings, activation_step,
-                                   activation_value)
-from hfic_drake.control_laws import DesiredMotion
-from hfic_drake.controllers import CartesianImpedanceController
-from hfic_drake.task_space import compute_task_space
-from hfic_drake.metrics import force_errors
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import simulate
+from hfic_drake.analysis.metrics import force_errors
+from hfic_drake.control.activation import (ActivationBlender, ActivationSettings, activation_step,
+                                           activation_value)
+from hfic_drake.control.controllers import CartesianImpedanceController
+from hfic_drake.model.motion import DesiredMotion
+from hfic_drake.model.task_space import compute_task_space
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import simulate
 
 SETTINGS = ActivationSettings(threshold=2.0, dwell=0.05, blend_time=0.2, loss_threshold=0.5,
                               loss_timeout=0.1)

@@ -16,12 +16,12 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
 from conftest import TOOL_URL, new_plant
-from hfic_drake import scenario as sc
-from hfic_drake.arm import TOOL_BODY, joint_limits, make_arm_model
 from hfic_drake.cli import main
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.torque_loop import drive_parameters_from_model
+from hfic_drake.model.arm import TOOL_BODY, joint_limits, make_arm_model
+from hfic_drake.scenario import schema as sc
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.systems.torque_loop import drive_parameters_from_model
 
 # Franka DH: (a [m], d [m], alpha [rad]) of joints 1-7, then the flange's d.
 DH = [(0.0, 0.333, 0.0), (0.0, 0.0, -np.pi / 2), (0.0, 0.316, np.pi / 2),

@@ -4,8 +4,8 @@ exit code 2, no traceback, and a message naming the key or the flag."""
 import pytest
 
 from hfic_drake.cli import main
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import MAX_TEXT_BYTES
+from hfic_drake.scenario.loader import MAX_TEXT_BYTES
+from hfic_drake.scenario.resources import diagrams_dir
 
 FLAT = str(diagrams_dir() / "approach_flat.yaml")
 CYLINDER = str(diagrams_dir() / "press_cylinder.yaml")

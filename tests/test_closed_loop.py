@@ -4,10 +4,10 @@ hybrid law keeps the contact force where the conventional controller cannot."""
 import numpy as np
 import pytest
 
-from hfic_drake.metrics import force_errors, phase_mask
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import simulate
+from hfic_drake.analysis.metrics import force_errors, phase_mask
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import simulate
 
 CIRCLE = diagrams_dir() / "circle_flat.yaml"
 VARIANTS = {

@@ -6,10 +6,11 @@ import pytest
 
 from conftest import (ARMS, NULLSPACE_JOINT, SURFACES, arm_dynamics,
                       random_configuration)
-from hfic_drake import control_laws as law
-from hfic_drake.control_laws import DesiredMotion, ImpedanceSettings
-from hfic_drake.task_space import compute_task_space, coriolis_x
-from hfic_drake.trajectories import _exp_so3
+from hfic_drake.control import laws as law
+from hfic_drake.control.laws import ImpedanceSettings
+from hfic_drake.model.motion import DesiredMotion
+from hfic_drake.model.motion import exp_so3
+from hfic_drake.model.task_space import compute_task_space, coriolis_x
 
 
 def constrained_dynamics(terms, ts, tau, F_ext):
@@ -41,7 +42,7 @@ def constrained_state(dynamics, surface, rng, nullspace_velocity=True, arm=ARMS[
 
 
 def random_desired(terms, rng):
-    R = _exp_so3(rng.normal(size=3) * 0.05) @ terms.R
+    R = exp_so3(rng.normal(size=3) * 0.05) @ terms.R
     return DesiredMotion(p=terms.p + rng.normal(size=3) * 0.01, R=R, v=rng.normal(size=3) * 0.3,
                          w=rng.normal(size=3) * 0.5, a=rng.normal(size=3), alpha=rng.normal(size=3))
 
@@ -130,10 +131,10 @@ def test_modal_damping():
 def test_orientation_error_inverts_the_exponential():
     rng = np.random.default_rng(5)
     for _ in range(20):
-        R_des = _exp_so3(rng.normal(size=3))
+        R_des = exp_so3(rng.normal(size=3))
         e = rng.normal(size=3)
         e *= rng.uniform(0.0, 3.0) / np.linalg.norm(e)
-        np.testing.assert_allclose(law.orientation_error(_exp_so3(e) @ R_des, R_des), e,
+        np.testing.assert_allclose(law.orientation_error(exp_so3(e) @ R_des, R_des), e,
                                    atol=1e-9)
 
 

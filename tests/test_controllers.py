@@ -5,18 +5,18 @@ import pytest
 
 from conftest import (ARM, NULLSPACE_JOINT, SURFACES, controller_settings,
                       random_configuration)
-from hfic_drake import control_laws as law
-from hfic_drake.control_laws import DesiredMotion
-from hfic_drake.controllers import (DIAGNOSTICS, CartesianImpedanceController,
-                                    ConventionalController, ForceLoopGains,
-                                    HybridForceImpedanceController)
-from hfic_drake.robot_model import RobotModel, SingularityError
-from hfic_drake.force_pi import ForcePIController
-from hfic_drake.metrics import force_errors, phase_mask
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import simulate
-from hfic_drake.task_space import compute_task_space, external_task_forces
+from hfic_drake.analysis.metrics import force_errors, phase_mask
+from hfic_drake.control import laws as law
+from hfic_drake.control.controllers import (CartesianImpedanceController, ConventionalController,
+                                            DIAGNOSTICS, ForceLoopGains,
+                                            HybridForceImpedanceController)
+from hfic_drake.control.force_pi import ForcePIController
+from hfic_drake.control.robot_model import RobotModel, SingularityError
+from hfic_drake.model.motion import DesiredMotion
+from hfic_drake.model.task_space import compute_task_space, external_task_forces
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import simulate
 
 PERIOD = 1e-3
 
@@ -206,8 +206,8 @@ def test_controllers_tick_with_the_plant(monkeypatch):
     instant. Sim. 1 steps its plant at 1 kHz, and the safety monitor (an unrestricted update,
     handled before the plant's step of the same instant) sees the state before it: the state
     of tick k is the monitor's of k + 1."""
-    from hfic_drake.controllers import TaskSpaceController
-    from hfic_drake.safety import SafetyMonitor
+    from hfic_drake.control.controllers import TaskSpaceController
+    from hfic_drake.systems.safety import SafetyMonitor
 
     ticks, checks = {}, {}
     update, check = TaskSpaceController._update, SafetyMonitor._update

@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from hfic_drake.metrics import force_errors, phase_mask
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import simulate
+from hfic_drake.analysis.metrics import force_errors, phase_mask
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import simulate
 
 CIRCLE = diagrams_dir() / "circle_flat.yaml"
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from hfic_drake.cli import main
-from hfic_drake.compare import compare
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
+from hfic_drake.runs.compare import compare
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.preflight import load_scenario
 
 
 def run(name, text="", variants=None):

@@ -13,11 +13,11 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Tr
 
 from conftest import (ARM, PERIOD, Q0, TABLE_URL, WRENCH, add_driver, add_plant,
                       applied_tcp_wrench, sinusoid)
-from hfic_drake.arm import TCP_FRAME, TOOL_BODY, ArmDynamics, make_arm_model
-from hfic_drake.ft_sensor import WristForceTorqueSensor
-from hfic_drake.kinematics import solve_tcp_pose
-from hfic_drake.resources import make_parser
-from hfic_drake.sensors import ContactWrenchSensor
+from hfic_drake.model.arm import ArmDynamics, TCP_FRAME, TOOL_BODY, make_arm_model
+from hfic_drake.model.kinematics import solve_tcp_pose
+from hfic_drake.scenario.resources import make_parser
+from hfic_drake.systems.ft_sensor import WristForceTorqueSensor
+from hfic_drake.systems.sensors import ContactWrenchSensor
 
 P_TABLE = np.array([0.55, 0.0, 0.25])  # the table top (the scenarios' default plane)
 PRESS_DEPTH = 0.009  # the PD's set-point below the surface [m]: ~10 N through the pad

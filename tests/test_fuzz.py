@@ -13,12 +13,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.common.yaml import yaml_dump_typed
 
-from hfic_drake import scenario as sc
-from hfic_drake import scenario_loader
 from hfic_drake.cli import main
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import ScenarioError
-from hfic_drake.scenario_loader import load_scenario
+from hfic_drake.scenario import schema as sc
+from hfic_drake.scenario import loader as scenario_loader
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.station.preflight import load_scenario
 
 FILES = sorted(diagrams_dir().glob("*.yaml"))
 BASES = {p.stem: yaml.load(p.read_text(), Loader=scenario_loader.TaggedLoader) for p in FILES}
@@ -220,7 +220,8 @@ def no_simulation(monkeypatch):
     def reached(*args, **kwargs):
         raise Reached()
 
-    from hfic_drake import compare, simulation, sweep
+    from hfic_drake.runs import compare, sweep
+    from hfic_drake.station import simulation
     for module, name in ((simulation, "simulate"), (compare, "compare"),
                          (compare, "speed_curves"), (sweep, "run_sweep")):
         monkeypatch.setattr(module, name, reached)

@@ -19,12 +19,12 @@ import pytest
 from matplotlib import image
 from pydrake.geometry import Meshcat, MeshcatParams, Role
 
-from hfic_drake import visualization as vis
-from hfic_drake.builder import build_diagram
 from hfic_drake.cli import main
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import run_station
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import run_station
+from hfic_drake.systems import visualization as vis
 
 DURATION = 0.3  # [s]
 FRAMES_PER_SECOND = 64.0

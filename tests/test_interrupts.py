@@ -11,8 +11,8 @@ import time
 import numpy as np
 import pytest
 
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.simulation import SimulationResult, StopKind
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.results import SimulationResult, StopKind
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)

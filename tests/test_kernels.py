@@ -14,10 +14,10 @@ EXERCISE = r"""
 import json
 from numba.core.registry import CPUDispatcher
 from pydrake.systems.analysis import Simulator
-from hfic_drake.builder import build_diagram
-from hfic_drake.kernels import MODULES
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.kernels import MODULES
+from hfic_drake.station.preflight import load_scenario
 
 def kernels():
     return {f"{m.__name__}.{name}": k for m in MODULES for name, k in vars(m).items()

@@ -2,7 +2,7 @@
 
 import urllib.request
 
-from hfic_drake import visualization as vis
+from hfic_drake.systems import visualization as vis
 
 # Direct connections only: a proxy from the environment (http_proxy) must not see 127.0.0.1.
 _OPENER = urllib.request.build_opener(urllib.request.ProxyHandler({}))
@@ -32,7 +32,7 @@ def test_cli_meshcat_serves_until_interrupted(tmp_path):
     import sys
     import time
 
-    from hfic_drake.resources import diagrams_dir
+    from hfic_drake.scenario.resources import diagrams_dir
 
     process = subprocess.Popen(
         [sys.executable, "-m", "hfic_drake.cli", "run", str(diagrams_dir() / "approach_flat.yaml"),

@@ -7,10 +7,10 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
-from hfic_drake.report import format_comparison
-from hfic_drake.metrics import (COMPARISON_KEYS, ENVELOPE_MARK, LOSS_ENTER_N, LOSS_EXIT_N, comparison_metrics,
-                                contact_loss_phases, hysteresis_spans)
-from hfic_drake.simulation import SimulationResult
+from hfic_drake.analysis.metrics import (COMPARISON_KEYS, ENVELOPE_MARK, LOSS_ENTER_N, LOSS_EXIT_N,
+                                         comparison_metrics, contact_loss_phases, hysteresis_spans)
+from hfic_drake.analysis.report import format_comparison
+from hfic_drake.station.results import SimulationResult
 
 DT = 1e-3  # the default log period [s]
 F_DES = 10.0

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+import hfic_drake
+
 try:
     import nbclient
     import nbformat
@@ -19,13 +21,10 @@ except ImportError as e:  # Only outside CI may the notebook runner be missing.
                 allow_module_level=True)
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
-# The package modules a notebook may use: its public API.
-PUBLIC_MODULES = {"hfic_drake", "hfic_drake.builder", "hfic_drake.executor",
-                  "hfic_drake.metrics", "hfic_drake.overrides", "hfic_drake.resources",
-                  "hfic_drake.robustness",
-                  "hfic_drake.scenario", "hfic_drake.scenario_loader",
-                  "hfic_drake.simulation", "hfic_drake.sweep",
-                  "hfic_drake.sweep_figures", "hfic_drake.visualization"}
+# The package modules a notebook may import besides the names of `hfic_drake` itself (its
+# public API, `hfic_drake.__all__`).
+PUBLIC_MODULES = {"hfic_drake", "hfic_drake.analysis.metrics", "hfic_drake.analysis.sweep_figures",
+                  "hfic_drake.studies.robustness", "hfic_drake.systems.visualization"}
 KERNEL = "hfic-test-python"
 
 
@@ -82,9 +81,13 @@ def test_notebook_uses_only_the_public_api(path):
         if cell.cell_type != "code":
             continue
         for node in ast.walk(ast.parse(cell.source)):
+            if isinstance(node, ast.ImportFrom) and node.module == "hfic_drake":
+                names = {alias.name for alias in node.names}
+                assert names <= set(hfic_drake.__all__), \
+                    f"{path.name} imports {names - set(hfic_drake.__all__)} from hfic_drake"
+                continue
             if isinstance(node, ast.ImportFrom) and node.module.startswith("hfic_drake"):
-                modules = {node.module} if node.module != "hfic_drake" else {
-                    f"hfic_drake.{alias.name}" for alias in node.names}
+                modules = {node.module}
             elif isinstance(node, ast.Import):
                 modules = {a.name for a in node.names if a.name.startswith("hfic_drake")}
             else:

@@ -12,11 +12,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, TrajectorySource
 
 from conftest import ARM, PERIOD, Q0, WRENCH, add_driver, add_plant, applied_tcp_wrench, sinusoid
-from hfic_drake.arm import ArmDynamics, make_arm_model
-from hfic_drake.robot_model import RobotModel
-from hfic_drake.surfaces import PlaneGeometry
-from hfic_drake.observer import (MomentumObserverSystem, external_torque_over_step, filter_pole,
-                                 observer_step, torque_over_step, wrench_from_joint_torque)
+from hfic_drake.control.robot_model import RobotModel
+from hfic_drake.model.arm import ArmDynamics, make_arm_model
+from hfic_drake.model.surfaces import PlaneGeometry
+from hfic_drake.systems.observer import (MomentumObserverSystem, external_torque_over_step,
+                                         filter_pole, observer_step, torque_over_step,
+                                         wrench_from_joint_torque)
 
 
 

@@ -7,8 +7,8 @@ import dataclasses as dc
 import numpy as np
 
 from hfic_drake.cli import main
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.simulation import SimulationResult, scenario_hash
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.results import SimulationResult, scenario_hash
 
 SCENARIO = str(diagrams_dir() / "exp3_cylinder_fast.yaml")
 

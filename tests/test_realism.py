@@ -11,16 +11,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from hfic_drake import reproduction
-from hfic_drake.builder import build_diagram
 from hfic_drake.cli import main
-from hfic_drake.executor import dask_client
-from hfic_drake.friction import add_joint_friction
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import JointFriction
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.simulation import simulate
-from hfic_drake.sweep import SweepResult, load_sweep, run_sweep
+from hfic_drake.runs.executor import dask_client
+from hfic_drake.runs.sweep import SweepResult, load_sweep, run_sweep
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.scenario.schema import JointFriction
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import simulate
+from hfic_drake.studies import reproduction
+from hfic_drake.systems.friction import add_joint_friction
 
 FLAT = diagrams_dir() / "approach_flat.yaml"
 PRESET = diagrams_dir() / "imperfections" / "lwr_published.yaml"
@@ -91,7 +91,7 @@ def test_the_defaults_written_out_leave_the_reference_run_bit_for_bit():
     written = load_scenario(diagrams_dir() / f"{name}.yaml", f"duration: {duration}\n"
                             + defaults)
     assert _subsystems(build_diagram(base)) == _subsystems(build_diagram(written))
-    from hfic_drake.compare import variant_scenario
+    from hfic_drake.runs.compare import variant_scenario
     result = simulate(variant_scenario(written, variant), progress=False)
     stored = np.load(reproduction.RESULTS / f"{name}_{variant}_{duration}s.npz")
     for log in reproduction.REFERENCE_LOGS:
@@ -101,7 +101,7 @@ def test_the_defaults_written_out_leave_the_reference_run_bit_for_bit():
 def _mass_matrices(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(the plant's M, the controllers' M from the RobotModel output, the reflected rotor
     inertia the controllers' model adds to its diagonal) at q0 of the flat approach."""
-    from hfic_drake.rigid_body_terms import reflected_inertia
+    from hfic_drake.model.rigid_body_terms import reflected_inertia
 
     station = build_diagram(load_scenario(FLAT, text))
     context = station.diagram.CreateDefaultContext()
@@ -132,8 +132,8 @@ def test_the_model_error_reaches_the_controllers_only():
 
 
 def test_the_link_error_draws_are_seeded():
-    from hfic_drake.model_error import link_error_factors
-    from hfic_drake.scenario import ControllerModel
+    from hfic_drake.model.model_error import link_error_factors
+    from hfic_drake.scenario.schema import ControllerModel
 
     a = link_error_factors(ControllerModel(link_error_std=0.1, link_error_seed=3), 8)
     assert np.array_equal(a, link_error_factors(

@@ -7,10 +7,10 @@ import re
 from types import SimpleNamespace
 
 import numpy as np
-from hfic_drake import reproduction
-from hfic_drake.compare import compare
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
+from hfic_drake.runs.compare import compare
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.studies import reproduction
 
 
 def test_document_matches_the_stored_results():
@@ -129,8 +129,8 @@ def test_the_sensitivity_setups_run_exp3s_own_controllers():
     study's runs are Exp. 3's `conventional` and `hybrid` variants exactly."""
     import dataclasses as dc
 
-    from hfic_drake.compare import variant_scenario
-    from hfic_drake.scenario_loader import dump_scenario
+    from hfic_drake.runs.compare import variant_scenario
+    from hfic_drake.scenario.loader import dump_scenario
 
     exp3 = load_scenario(diagrams_dir() / f"{reproduction.SPEED}.yaml")
     for study, variant in ((reproduction.SENSITIVITY, "conventional"),

@@ -11,10 +11,10 @@ from pydrake.multibody.tree import (FixedOffsetFrame, PrismaticJoint, SpatialIne
                                     UnitInertia)
 
 from conftest import ARM, ARMS, ExactModel, random_configuration
-from hfic_drake.arm import TCP_FRAME, ArmDynamics, add_arm, make_arm_model
-from hfic_drake.model_error import model_inertias
-from hfic_drake.rigid_body_terms import pinocchio_model
-from hfic_drake.scenario import ControllerModel
+from hfic_drake.model.arm import ArmDynamics, TCP_FRAME, add_arm, make_arm_model
+from hfic_drake.model.model_error import model_inertias
+from hfic_drake.model.rigid_body_terms import pinocchio_model
+from hfic_drake.scenario.schema import ControllerModel
 
 RELATIVE = 1e-9
 # A model error of every kind: link masses and inertias drawn per link, the tool heavier

@@ -7,18 +7,18 @@ import pytest
 
 from conftest import (ARM, EVERY_SURFACE, ExactModel, NULLSPACE_JOINT, controller_settings,
                      random_configuration)
-from hfic_drake import control_laws as law
-from hfic_drake.arm import ArmDynamics, make_arm_model
-from hfic_drake.control_laws import DesiredMotion
-from hfic_drake.controllers import HybridForceImpedanceController
-from hfic_drake.observer import MomentumObserverSystem
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.rigid_body_terms import reflected_inertia
-from hfic_drake.robot_model import RobotModel
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake.builder import build_diagram
-from hfic_drake.simulation import run_station
-from hfic_drake.task_space import compute_task_space, coriolis_x, external_task_forces
+from hfic_drake.control import laws as law
+from hfic_drake.control.controllers import HybridForceImpedanceController
+from hfic_drake.control.robot_model import RobotModel
+from hfic_drake.model.arm import ArmDynamics, make_arm_model
+from hfic_drake.model.motion import DesiredMotion
+from hfic_drake.model.rigid_body_terms import reflected_inertia
+from hfic_drake.model.task_space import compute_task_space, coriolis_x, external_task_forces
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import run_station
+from hfic_drake.systems.observer import MomentumObserverSystem
 
 TOLERANCE = 1e-9
 

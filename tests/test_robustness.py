@@ -11,13 +11,14 @@ import sys
 
 import numpy as np
 import pytest
-from hfic_drake import robustness
-from hfic_drake.compare import variant_scenario
-from hfic_drake.overrides import copy_field, get_field
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import ScenarioError
-from hfic_drake.scenario_loader import dump_scenario, load_scenario
-from hfic_drake.sweep import RandomSamples, Range, SweepSpec, draw_samples, load_sweep
+from hfic_drake.runs.compare import variant_scenario
+from hfic_drake.runs.sweep import RandomSamples, Range, SweepSpec, draw_samples, load_sweep
+from hfic_drake.scenario.loader import dump_scenario
+from hfic_drake.scenario.overrides import copy_field, get_field
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.studies import robustness
 
 
 def _write_sweep(tmp_path, random_text: str):

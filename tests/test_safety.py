@@ -7,12 +7,12 @@ import re
 import numpy as np
 import pytest
 
+from hfic_drake.analysis.metrics import ENVELOPE_MARK, comparison_metrics
+from hfic_drake.analysis.report import format_comparison
 from hfic_drake.cli import main
-from hfic_drake.metrics import ENVELOPE_MARK, comparison_metrics
-from hfic_drake.report import format_comparison
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.safety import Limits, Violation, exceedances, merge
-from hfic_drake.simulation import SimulationResult, StopKind
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.results import SimulationResult, StopKind
+from hfic_drake.systems.safety import Limits, Violation, exceedances, merge
 
 LIMITS = Limits(velocity=np.full(7, 2.0), torque=np.full(7, 100.0), contact_force=50.0)
 PERIOD = 1e-3

@@ -12,13 +12,14 @@ import pytest
 import yaml
 from pydrake.common.schema import Transform
 
-from hfic_drake.builder import build_diagram
-from hfic_drake.compare import variant_scenario
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import Scenario, ScenarioError
-from hfic_drake.preflight import check_models
-from hfic_drake.scenario_loader import Tagged, TaggedLoader, apply_scenario_text, load_scenario
-from hfic_drake.simulation import run_station
+from hfic_drake.runs.compare import variant_scenario
+from hfic_drake.scenario.loader import Tagged, TaggedLoader, apply_scenario_text
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.scenario.schema import Scenario, ScenarioError
+from hfic_drake.station.builder import build_diagram
+from hfic_drake.station.preflight import check_models
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.simulation import run_station
 
 SCENARIOS = sorted(diagrams_dir().glob("*.yaml")) + sorted(diagrams_dir().glob("panda/*.yaml"))
 
@@ -182,10 +183,29 @@ def test_one_of_everything_builds_and_runs(one_of_everything, name, arm):
     assert station.diagram.get_name() == "hfic_" + type(scenario.controller).__name__
 
 
-def test_the_schema_loads_no_drake_systems():
-    code = ("import sys, hfic_drake.scenario; "
+def _loaded_after(statement: str) -> list[str]:
+    """The pydrake.systems modules and the package's modules outside the scenario package that
+    a fresh interpreter has loaded after `statement`."""
+    code = (f"import sys; {statement}; "
             "print(sorted(m for m in sys.modules if m.startswith('pydrake.systems')"
-            " or (m.startswith('hfic_drake.') and m != 'hfic_drake.scenario')))")
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True).stdout.strip()
-    assert loaded == "[]"
+            " or (m.startswith('hfic_drake.') and not m.startswith('hfic_drake.scenario'))))")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def test_the_schema_and_its_reader_load_no_drake_systems():
+    # The bottom of the stack: reading a scenario needs neither the systems nor the runtime.
+    assert _loaded_after("import hfic_drake.scenario.schema, hfic_drake.scenario.loader") \
+        == "[]"
+    # The public API is lazy: importing the package, or a name of the schema from it, loads
+    # nothing else.
+    assert _loaded_after("import hfic_drake; hfic_drake.Scenario; hfic_drake.read_scenario") \
+        == "[]"
+
+
+def test_every_public_name_resolves():
+    import hfic_drake
+    for name in hfic_drake.__all__:
+        assert getattr(hfic_drake, name).__name__ == name
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        hfic_drake.nothing

@@ -4,10 +4,11 @@ declarations, and every field of the schema is declared with its meaning."""
 import dataclasses as dc
 from pathlib import Path
 
-from hfic_drake import scenario as sc
 from hfic_drake.cli import main
-from hfic_drake.scenario_loader import dump_scenario, load_scenario
-from hfic_drake.schema_reference import schema_classes, undocumented
+from hfic_drake.scenario import schema as sc
+from hfic_drake.scenario.loader import dump_scenario
+from hfic_drake.scenario.reference import schema_classes, undocumented
+from hfic_drake.station.preflight import load_scenario
 
 REFERENCE = Path(__file__).resolve().parents[1] / "docs" / "scenario-reference.md"
 

@@ -7,10 +7,11 @@ import pytest
 
 from conftest import pad_depth_for_force, pad_insets
 from hfic_drake.cli import main
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario_loader import load_scenario
-from hfic_drake import simulation
-from hfic_drake.simulation import SimulationResult, simulate
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station import simulation
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.results import SimulationResult
+from hfic_drake.station.simulation import simulate
 
 
 def test_gravity_compensation_holds_still():

@@ -8,11 +8,11 @@ import pytest
 import frozen_laws as frozen
 from conftest import (EVERY_SURFACE, NULLSPACE_JOINT, PERIOD, controller_settings,
                      random_configuration)
-from hfic_drake import control_laws as law
-from hfic_drake.control_laws import DesiredMotion
-from hfic_drake.controllers import (CartesianImpedanceController, ConventionalController,
-                                    ForceLoopGains, HybridForceImpedanceController)
-from hfic_drake.task_space import compute_task_space, external_task_forces
+from hfic_drake.control import laws as law
+from hfic_drake.control.controllers import (CartesianImpedanceController, ConventionalController,
+                                            ForceLoopGains, HybridForceImpedanceController)
+from hfic_drake.model.motion import DesiredMotion
+from hfic_drake.model.task_space import compute_task_space, external_task_forces
 
 TOLERANCE = 1e-9
 # Joint 4 (0-based 3) nearly stretched out: cond(J_bar) ~ 1.4e3, and at the second ~ 1.4e4,
@@ -142,7 +142,7 @@ def test_model_task_space_and_laws_equal_the_frozen_code(dynamics, rng, name):
 def test_controller_systems_equal_the_frozen_laws(dynamics, rng, name):
     """Each controller's update (ports, its own evaluation of F_ext, the diagnostics) on the
     inputs a RobotModel gives, against the frozen laws on the frozen task space."""
-    from hfic_drake.robot_model import RobotModel
+    from hfic_drake.control.robot_model import RobotModel
 
     surface = EVERY_SURFACE[name]
     model = RobotModel(dynamics, surface, NULLSPACE_JOINT)

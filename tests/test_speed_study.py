@@ -2,8 +2,8 @@
 
 import pytest
 
-from hfic_drake.speed_study import (SpeedCurve, curves_as_dict, curves_from_dict,
-                                    format_speed_curves, speed_ratio)
+from hfic_drake.analysis.speed_study import (SpeedCurve, curves_as_dict, curves_from_dict,
+                                             format_speed_curves, speed_ratio)
 
 
 def run(qdot, losses=0, violation=""):
@@ -72,7 +72,7 @@ def test_bad_curves_are_rejected_and_the_table_names_both_onsets():
 
 
 def test_the_speed_curves_figure_is_drawn(tmp_path, monkeypatch):
-    from hfic_drake import figures
+    from hfic_drake.analysis import figures
 
     saved = []
     save = figures._save
@@ -105,11 +105,11 @@ def test_stored_curves_read_back_with_their_onsets():
 
 @pytest.mark.parametrize("scale", [0.4, 0.75, 1.0, 1.5])
 def test_each_run_of_a_speed_curve_holds_its_whole_path(scale):
-    from hfic_drake.builder import build_diagram
-    from hfic_drake.compare import covering_duration
-    from hfic_drake.overrides import with_overrides
-    from hfic_drake.resources import diagrams_dir
-    from hfic_drake.scenario_loader import load_scenario
+    from hfic_drake.station.builder import build_diagram
+    from hfic_drake.runs.compare import covering_duration
+    from hfic_drake.scenario.overrides import with_overrides
+    from hfic_drake.scenario.resources import diagrams_dir
+    from hfic_drake.station.preflight import load_scenario
 
     base = load_scenario(diagrams_dir() / "exp3_cylinder_fast.yaml")
     duration = covering_duration(base, scale)

@@ -8,8 +8,8 @@ from pydrake.geometry import Cylinder as DrakeCylinder
 from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform, RotationMatrix
 
-from hfic_drake.surfaces import (CylinderGeometry, PlaneGeometry, SphereGeometry, SurfaceGeometry,
-                                 surface_from_shape)
+from hfic_drake.model.surfaces import (CylinderGeometry, PlaneGeometry, SphereGeometry,
+                                       SurfaceGeometry, surface_from_shape)
 
 H = 1e-6  # finite-difference step (m, or s along p0 + t pdot)
 N_POINTS = 25

@@ -14,16 +14,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hfic_drake.analysis.metrics import comparison_metrics
 from hfic_drake.cli import main
-from hfic_drake.compare import compare, speed_curves, variant_scenario
-from hfic_drake.executor import SINGLE_THREADED, dask_client, scenario_from_text
-from hfic_drake.metrics import comparison_metrics
-from hfic_drake.overrides import with_overrides
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.scenario import ScenarioError
-from hfic_drake.scenario_loader import dump_scenario, load_scenario
-from hfic_drake.simulation import scenario_hash, simulate
-from hfic_drake.sweep import SweepResult, load_sweep, metric_names, run_sweep
+from hfic_drake.runs.compare import compare, speed_curves, variant_scenario
+from hfic_drake.runs.executor import SINGLE_THREADED, dask_client, scenario_from_text
+from hfic_drake.runs.sweep import SweepResult, load_sweep, metric_names, run_sweep
+from hfic_drake.scenario.loader import dump_scenario
+from hfic_drake.scenario.overrides import with_overrides
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.station.preflight import load_scenario
+from hfic_drake.station.results import scenario_hash
+from hfic_drake.station.simulation import simulate
 
 CIRCLE = diagrams_dir() / "circle_flat.yaml"  # starts on the table; path from t = 0.3 s
 SWEEPS = sorted((diagrams_dir() / "sweeps").glob("*.yaml"))
@@ -149,8 +151,8 @@ def test_malformed_sweep_stops_before_any_simulation(name, tmp_path, monkeypatch
     def no_run(*args, **kwargs):
         raise AssertionError("a simulation started")
 
-    monkeypatch.setattr("hfic_drake.sweep.run_sweep", no_run)
-    monkeypatch.setattr("hfic_drake.simulation.Simulator", no_run)
+    monkeypatch.setattr("hfic_drake.runs.sweep.run_sweep", no_run)
+    monkeypatch.setattr("hfic_drake.station.simulation.Simulator", no_run)
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
     message = capsys.readouterr().err
     assert str(path) in message
@@ -408,7 +410,7 @@ def test_sweep_json_names_the_table_columns(grid_2d):
 def test_best_points_among_valid_runs_skip_losses_and_runs_outside_the_envelope():
     import pandas as pd
 
-    from hfic_drake.sweep import best_points
+    from hfic_drake.runs.sweep import best_points
 
     frame = pd.DataFrame({
         "variant": ["c"] * 4, "status": ["ok", "ok", "ok", "error"],

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import NULLSPACE_JOINT, SURFACES, random_configuration
-from hfic_drake.task_space import I_V, X_ROWS, compute_task_space
+from hfic_drake.model.task_space import I_V, X_ROWS, compute_task_space
 
 
 def task_space_at(dynamics, surface, q, qdot):

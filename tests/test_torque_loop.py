@@ -10,12 +10,13 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, Saturation, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from hfic_drake.arm import add_arm, make_arm_model
-from hfic_drake.scenario import FlexibleJointParameters, Robot
-from hfic_drake.torque_loop import (JointDrive, coupled_step_matrix, drive_parameters_from_model,
-                                    initial_motor_state, joint_mode_frequencies,
-                                    link_torque_law, make_joint_drive, make_torque_loop,
-                                    motor_acceleration, motor_torque_law, set_motor_state)
+from hfic_drake.model.arm import add_arm, make_arm_model
+from hfic_drake.scenario.schema import FlexibleJointParameters, Robot
+from hfic_drake.systems.torque_loop import (JointDrive, coupled_step_matrix,
+                                            drive_parameters_from_model, initial_motor_state,
+                                            joint_mode_frequencies, link_torque_law,
+                                            make_joint_drive, make_torque_loop, motor_acceleration,
+                                            motor_torque_law, set_motor_state)
 
 ARM = Robot()
 H = 1.0 / 3000.0  # torque loop and plant step

@@ -10,8 +10,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from hfic_drake import visualization as vis
-from hfic_drake.control_laws import DesiredMotion
+from hfic_drake.model.motion import DesiredMotion
+from hfic_drake.systems import visualization as vis
 
 TABLE_TOP = np.array([0.55, 0.0, 0.25])
 TOOL_DOWN = np.diag([-1.0, 1.0, -1.0])  # tool z axis into the table: [-t1, t2, -n]

@@ -1,0 +1,424 @@
+"""The one builder: a scenario in, a named Drake diagram out.
+
+    desired_motion_source --> controller --> torque_limits --> plant (3 kHz, compliant contact)
+    desired_force_source  --/    ^   ^                            |
+                                 |   +--- contact_wrench_sensor <--+ (contact results)
+                                 +------- robot_model <- plant state
+    (robot_model evaluates the controllers' model once per tick: robot_terms and task_space
+     feed every controller and the momentum observer)
+    (FlexibleJoint: torque_limits -> torque_loop (3 kHz flexible joints) -> plant;
+     HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback;
+     a force controller with an approach: approach_controller and controller both feed
+     activation_blender, whose blended torque goes to torque_limits;
+     the imperfections of docs/realistic-robot.md, each only when set: command_delay before
+     torque_limits, motor_actuation and friction_desired_state for the joints' Coulomb
+     actuators, force_bias on the measured wrench; the controllers' model of the arm and
+     their believed surface are built once, in make_plan and add_scene)
+
+The plant is discrete at the torque-loop period; the controller is discrete at its own rate;
+every subsystem is named; visualization is added only when a Meshcat is passed.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.geometry import MeshcatVisualizer
+from pydrake.multibody.meshcat import ContactVisualizer
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, DiscreteTimeDelay,
+                                        LogVectorOutput, MatrixGain, Saturation)
+
+from ..control.activation import ActivationBlender, ActivationSettings
+from ..control.controllers import (CartesianImpedanceController, ConventionalController,
+                                   ForceLoopGains, GravityCompensationController,
+                                   HybridForceImpedanceController)
+from ..control.force_pi import ForcePIController
+from ..control.laws import ImpedanceSettings, stiffness_matrix
+from ..control.robot_model import RobotModel
+from ..model.arm import ArmDynamics, NUM_JOINTS, joint_limits
+from ..model.paths import DesiredTrajectory, ForceProfile
+from ..model.rigid_body_terms import reflected_inertia
+from ..model.surfaces import SurfaceGeometry
+from ..scenario import schema as sc
+from ..systems.friction import motor_selection
+from ..systems.ft_sensor import WristForceTorqueSensor
+from ..systems.observer import MomentumObserverSystem
+from ..systems.safety import add_safety_monitor
+from ..systems.sensors import ContactWrenchSensor, SampledSensor
+from ..systems.sources import DesiredForceSource, DesiredMotionSource
+from ..systems.torque_loop import JointDrive, make_torque_loop
+from ..systems.visualization import add_desired_visuals
+from .kernels import load_kernels
+from .plan import Plan, make_plan
+from .scene import PadGeometry, Scene, add_scene
+
+
+@dc.dataclass
+class Station:
+    """A built diagram and the handles a simulation and its analysis need."""
+
+    scenario: sc.Scenario
+    diagram: Diagram
+    plant: MultibodyPlant
+    controller: object
+    dynamics: ArmDynamics  # the controller's model of the arm
+    surface: SurfaceGeometry  # the real surface (the plant's), for the analysis
+    believed_surface: SurfaceGeometry  # the constraint geometry the controllers use
+    trajectory: DesiredTrajectory
+    force_profile: ForceProfile
+    q0: np.ndarray
+    loggers: dict  # name -> VectorLogSink
+    limits: dict
+    pad: PadGeometry  # the tool's contact sphere, for the pad-to-surface gap
+
+
+def _impedance_settings(gains: sc.ImpedanceGains, nullspace_joint: int,
+                        q0: np.ndarray) -> ImpedanceSettings:
+    joint = nullspace_joint - 1
+    return ImpedanceSettings(
+        K_x=stiffness_matrix(gains.translational_stiffness, gains.rotational_stiffness),
+        damping_ratio=gains.damping_ratio, nullspace_joint=joint, q_v_des=float(q0[joint]),
+        nullspace_stiffness=gains.nullspace_stiffness,
+        nullspace_damping=gains.nullspace_damping)
+
+
+def _make_controller(c, scenario: sc.Scenario, settings: ImpedanceSettings):
+    """The LeafSystem of controller spec `c` (one of scenario.Controller)."""
+    common = dict(settings=settings, period=1.0 / scenario.controller_rate)
+    if isinstance(c, sc.GravityCompensation):
+        return GravityCompensationController(**common)
+    if isinstance(c, sc.CartesianImpedance):
+        return CartesianImpedanceController(normal_stiffness=c.normal_stiffness, **common)
+    if isinstance(c, sc.HybridForceImpedance):
+        return HybridForceImpedanceController(
+            velocity_coupling=c.velocity_coupling,
+            external_force_coupling=c.external_force_coupling, **common)
+    if isinstance(c, sc.Conventional):
+        return ConventionalController(
+            force_loop=ForceLoopGains(kp=c.kp, ki=c.ki, kd=c.kd,
+                                      derivative_cutoff_hz=c.derivative_cutoff_hz,
+                                      integral_limit=c.integral_limit,
+                                      contact_threshold=c.contact_threshold),
+            normal_damping_stiffness=c.normal_damping_stiffness, **common)
+    raise TypeError(f"unsupported controller {type(c).__name__}")
+
+
+@dc.dataclass
+class SourcePorts:
+    motion: OutputPort  # desired_motion (24)
+    force: OutputPort  # desired_force (1)
+
+
+def add_sources(builder: DiagramBuilder, plan: Plan) -> SourcePorts:
+    """The desired TCP motion and the desired contact force, as functions of time."""
+    motion = builder.AddNamedSystem("desired_motion_source",
+                                    DesiredMotionSource(plan.trajectory))
+    force = builder.AddNamedSystem("desired_force_source",
+                                   DesiredForceSource(plan.force_profile))
+    return SourcePorts(motion=motion.get_output_port(), force=force.get_output_port())
+
+
+@dc.dataclass
+class SensingPorts:
+    state: OutputPort  # the plant's true arm state [q; qdot]
+    contact_wrench: OutputPort  # the true wrench on the tool at the TCP (6)
+    robot_model: RobotModel  # the shared model evaluation of every tick
+
+
+def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
+                settings: ImpedanceSettings) -> SensingPorts:
+    """The true contact wrench, the joint state sensor and the controllers' shared model."""
+    plant, handles = scene.plant, scene.arm
+    contact = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
+        scene.tool.index(), plant.GetCollisionGeometriesForBody(scene.tool), scene.X_BT))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    contact.GetInputPort("contact_results"))
+    builder.Connect(plant.get_body_poses_output_port(), contact.GetInputPort("body_poses"))
+    state = plant.get_state_output_port(handles.arm)
+    measured_state = state
+    sensing = scenario.sensing
+    if sensing.measurement_delay:
+        sampler = builder.AddNamedSystem("joint_state_sensor", SampledSensor(
+            2 * NUM_JOINTS, 1.0 / scenario.controller_rate,
+            [sensing.position_noise_std] * NUM_JOINTS
+            + [sensing.velocity_noise_std] * NUM_JOINTS, sensing.seed,
+            initial=np.concatenate([plan.q0, np.zeros(NUM_JOINTS)])))
+        builder.Connect(state, sampler.get_input_port())
+        measured_state = sampler.get_output_port()
+    # One evaluation of the controllers' model per tick, read by every controller and the
+    # observer.
+    load_kernels(plan.dynamics, scene.believed, settings.nullspace_joint, plan.q0)
+    robot_model = builder.AddNamedSystem("robot_model", RobotModel(
+        plan.dynamics, scene.believed, settings.nullspace_joint,
+        max_condition=scenario.max_jbar_condition,
+        stop_on_singularity=scenario.stop_on_singularity))
+    builder.Connect(measured_state, robot_model.GetInputPort("estimated_state"))
+    return SensingPorts(state=state, contact_wrench=contact.get_output_port(),
+                        robot_model=robot_model)
+
+
+@dc.dataclass
+class ControlPorts:
+    controller: object  # the scenario's controller system
+    controllers: list  # every controller system (they all read the measured wrench)
+    command: OutputPort  # the commanded torque, before the torque limits
+    activation: OutputPort | None  # alpha of the activation blending (force controllers)
+
+
+def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
+                    settings: ImpedanceSettings, sources: SourcePorts,
+                    sensing: SensingPorts) -> ControlPorts:
+    """The scenario's controller; a force controller gets its force loop, and with an
+    approach the approach's impedance controller and the activation blending."""
+    period = 1.0 / scenario.controller_rate
+    controllers = []
+
+    def add_controller(name, spec):
+        system = builder.AddNamedSystem(name, _make_controller(spec, scenario, settings))
+        for port in ("robot_terms", "task_space"):
+            builder.Connect(sensing.robot_model.GetOutputPort(port), system.GetInputPort(port))
+        builder.Connect(sources.motion, system.GetInputPort("desired_motion"))
+        builder.Connect(sources.force, system.GetInputPort("desired_force"))
+        controllers.append(system)
+        return system
+
+    c = scenario.controller
+    controller = add_controller("controller", c)
+    command = controller.GetOutputPort("actuation")
+    if not isinstance(c, sc.FORCE_CONTROLLERS):
+        return ControlPorts(controller=controller, controllers=controllers, command=command,
+                       activation=None)
+    select = np.zeros((1, NUM_JOINTS))
+    select[0, 0] = 1.0  # F_Phi^ext, the first of (F_Phi, F_x, F_v)^ext
+    measured_force = builder.AddNamedSystem("constraint_force_selector", MatrixGain(select))
+    builder.Connect(controller.GetOutputPort("external_task_force"),
+                    measured_force.get_input_port())
+    if isinstance(c, sc.HybridForceImpedance):
+        pi = builder.AddNamedSystem("force_pi", ForcePIController(
+            kp=c.force_pi.kp, ki=c.force_pi.ki, period=period,
+            integral_limit=c.force_pi.integral_limit,
+            contact_threshold=c.force_pi.contact_threshold))
+        builder.Connect(measured_force.get_output_port(), pi.GetInputPort("measured_force"))
+        builder.Connect(sources.force, pi.GetInputPort("desired_force"))
+        builder.Connect(pi.GetOutputPort("force_feedback"),
+                        controller.GetInputPort("force_feedback"))
+        integrator = pi.GetInputPort("activation")  # the force loop's conditional integration
+    else:
+        integrator = controller.GetInputPort("activation")
+    if scenario.approach is None:
+        activation = builder.AddNamedSystem("full_activation",
+                                            ConstantVectorSource([1.0])).get_output_port()
+    else:
+        # The approach's impedance controller closes contact; the blender hands over.
+        approach = add_controller("approach_controller", scenario.approach.controller)
+        a = scenario.approach.activation
+        blender = builder.AddNamedSystem("activation_blender", ActivationBlender(
+            ActivationSettings(threshold=a.threshold, dwell=a.dwell, blend_time=a.blend_time,
+                               loss_threshold=a.loss_threshold, loss_timeout=a.loss_timeout),
+            period=period))
+        builder.Connect(measured_force.get_output_port(),
+                        blender.GetInputPort("measured_force"))
+        builder.Connect(approach.GetOutputPort("actuation"),
+                        blender.GetInputPort("impedance_actuation"))
+        builder.Connect(command, blender.GetInputPort("force_actuation"))
+        # After the hand-over the approach's controller idles (and resumes on a fallback).
+        builder.Connect(blender.GetOutputPort("impedance_enabled"),
+                        approach.GetInputPort("enabled"))
+        command = blender.GetOutputPort("actuation")
+        activation = blender.GetOutputPort("activation")
+    builder.Connect(activation, integrator)
+    return ControlPorts(controller=controller, controllers=controllers, command=command,
+                   activation=activation)
+
+
+@dc.dataclass
+class ActuationPorts:
+    limited: OutputPort  # the commanded torque after the torque limits
+    applied: OutputPort  # the plant's joint torque (the torque loop's link torque)
+
+
+def add_actuation(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
+                  command: OutputPort, limits: dict) -> ActuationPorts:
+    """The command delay, torque limits, then the torque loop (ideal, or the 3 kHz flexible
+    joints), into the plant (with the Coulomb friction actuators fed zero)."""
+    saturation = builder.AddNamedSystem("torque_limits",
+                                        Saturation(-limits["torque"], limits["torque"]))
+    builder.Connect(add_command_delay(builder, scenario, command, plan.g0),
+                    saturation.get_input_port())
+    applied = saturation.get_output_port()
+    torque_loop = sc.torque_loop_of(scenario)
+    if isinstance(torque_loop, sc.FlexibleJoint):
+        drive = JointDrive(torque_loop.drive, scenario.robot.motor_inertia_scale)
+        loop = builder.AddNamedSystem("torque_loop", make_torque_loop(
+            drive, 1.0 / scenario.torque_loop_rate, plan.q0, plan.g0))
+        builder.Connect(applied, loop.GetInputPort("commanded_torque"))
+        builder.Connect(scene.plant.get_state_output_port(scene.arm.arm),
+                        loop.GetInputPort("link_state"))
+        applied = loop.GetOutputPort("link_torque")
+    plant, arm = scene.plant, scene.arm.arm
+    actuation = applied
+    if scene.joint_friction:
+        # The Coulomb actuators (friction.py): zero feed-forward, PD toward zero velocity.
+        place = builder.AddNamedSystem("motor_actuation", MatrixGain(motor_selection(plant,
+                                                                                     arm)))
+        builder.Connect(applied, place.get_input_port())
+        actuation = place.get_output_port()
+        desired = plant.get_desired_state_input_port(arm)
+        builder.Connect(builder.AddNamedSystem(
+            "friction_desired_state", ConstantVectorSource(np.zeros(desired.size())))
+            .get_output_port(), desired)
+    builder.Connect(actuation, plant.get_actuation_input_port(arm))
+    return ActuationPorts(limited=saturation.get_output_port(), applied=applied)
+
+
+def add_command_delay(builder: DiagramBuilder, scenario: sc.Scenario, command: OutputPort,
+                      g0) -> OutputPort:
+    """`sensing.command_delay_ticks` controller ticks of delay on the command (Drake's
+    DiscreteTimeDelay, sampled with the controller); before the first commands arrive the
+    robot holds its gravity torque g0 (the delay carries command - g0, from zero)."""
+    ticks = scenario.sensing.command_delay_ticks
+    if ticks == 0:
+        return command
+    offset = builder.AddNamedSystem("command_gravity_offset", ConstantVectorSource(-g0))
+    deviation = builder.AddNamedSystem("command_deviation", Adder(2, NUM_JOINTS))
+    builder.Connect(command, deviation.get_input_port(0))
+    builder.Connect(offset.get_output_port(), deviation.get_input_port(1))
+    # Sampled at the controller's own instants, it reads the command of the tick before (a
+    # first tick of delay), then holds it ticks - 1 samples more.
+    delay = builder.AddNamedSystem("command_delay", DiscreteTimeDelay(
+        1.0 / scenario.controller_rate, ticks - 1, NUM_JOINTS))
+    builder.Connect(deviation.get_output_port(), delay.get_input_port())
+    hold = builder.AddNamedSystem("command_gravity_hold", ConstantVectorSource(g0))
+    delayed = builder.AddNamedSystem("delayed_command", Adder(2, NUM_JOINTS))
+    builder.Connect(delay.get_output_port(), delayed.get_input_port(0))
+    builder.Connect(hold.get_output_port(), delayed.get_input_port(1))
+    return delayed.get_output_port()
+
+
+def add_force_bias(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
+                   wrench: OutputPort) -> OutputPort:
+    """`sensing.force_bias` added to the measured force along the believed surface's normal
+    at the path start (a constant offset in the world frame: on a curved path the normal
+    turns away from it)."""
+    bias = scenario.sensing.force_bias
+    if bias == 0.0:
+        return wrench
+    p, _ = plan.trajectory.pose(plan.trajectory.path_start_time)
+    offset = builder.AddNamedSystem("force_bias", ConstantVectorSource(
+        np.concatenate([np.zeros(3), bias * scene.believed.gradient(p)])))
+    biased = builder.AddNamedSystem("biased_wrench", Adder(2, 6))
+    builder.Connect(wrench, biased.get_input_port(0))
+    builder.Connect(offset.get_output_port(), biased.get_input_port(1))
+    return biased.get_output_port()
+
+
+def add_force_source(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene,
+                     sensing: SensingPorts, actuation: ActuationPorts, g0) -> OutputPort:
+    """The wrench the controllers see (`sensing.force_source`): the momentum observer, the
+    wrist force-torque sensor, or the true contact wrench."""
+    source = scenario.sensing.force_source
+    config = scenario.sensing
+    period = 1.0 / scenario.controller_rate
+    plant, arm = scene.plant, scene.arm.arm
+    if isinstance(source, sc.GroundTruth):
+        return sensing.contact_wrench
+    if isinstance(source, sc.WristFTSensor):
+        return WristForceTorqueSensor.AddToBuilder(
+            builder, plant, period, noise_std=[source.torque_noise_std] * 3
+            + [source.force_noise_std] * 3, cutoff_hz=source.cutoff_hz or None,
+            seed=config.seed).GetOutputPort("wrench")
+    # The observer is the controller's software: it reads the controller's (possibly wrong)
+    # model of the links; with flexible joints the links carry no motor inertia and the
+    # measured link torque is the plant's net actuation, averaged over the step.
+    flexible = isinstance(sc.torque_loop_of(scenario), sc.FlexibleJoint)
+    robot_model = sensing.robot_model
+    observer = builder.AddNamedSystem("momentum_observer", MomentumObserverSystem(
+        period, source.gain, include_coriolis=source.include_coriolis,
+        torque_sampling="trapezoid" if flexible else "zoh",
+        rotor_inertia=(reflected_inertia(robot_model.dynamics.plant) if flexible
+                       else None)))
+    torque = plant.get_net_actuation_output_port(arm) if flexible else actuation.limited
+    if flexible and scene.joint_friction:  # the motors' entries, not the Coulomb actuators'
+        motors = builder.AddNamedSystem("motor_net_actuation",
+                                        MatrixGain(motor_selection(plant, arm).T))
+        builder.Connect(torque, motors.get_input_port())
+        torque = motors.get_output_port()
+    if config.measurement_delay:
+        torque_sensor = builder.AddNamedSystem("joint_torque_sensor", SampledSensor(
+            NUM_JOINTS, period, [config.torque_noise_std] * NUM_JOINTS, config.seed + 1,
+            initial=g0))
+        builder.Connect(torque, torque_sensor.get_input_port())
+        torque = torque_sensor.get_output_port()
+    builder.Connect(robot_model.GetOutputPort("robot_terms"),
+                    observer.GetInputPort("robot_terms"))
+    builder.Connect(torque, observer.GetInputPort("measured_torque"))
+    return observer.GetOutputPort("external_wrench")
+
+
+def add_loggers(builder: DiagramBuilder, log_rate: float, ports: dict) -> dict:
+    """A VectorLogSink at the log rate for each named output port (None: not logged)."""
+    loggers = {}
+    for name, port in ports.items():
+        if port is not None:
+            loggers[name] = LogVectorOutput(port, builder, 1.0 / log_rate)
+            loggers[name].set_name(f"log_{name}")
+    return loggers
+
+
+def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
+    """Builds the whole diagram of `scenario`; adds Meshcat visualization if given.
+
+    The diagram is named for its controller and exports `state` (the arm's [q; qdot]),
+    `actuation` (the joint torque applied to the plant), `commanded_torque`,
+    `contact_wrench` (the true one) and `measured_wrench` (what the controllers see)."""
+    builder = DiagramBuilder()
+    # The plant with the arm, the tool and the surface, at the torque-loop period.
+    scene = add_scene(builder, scenario)
+    # The controllers' model of the arm and the desired motion and force (checked reachable).
+    plan = make_plan(scenario, scene.believed)
+    scene.plant.SetDefaultPositions(scene.arm.arm, plan.q0)
+    settings = _impedance_settings(scenario.impedance, scenario.robot.arm.nullspace_joint,
+                                   plan.q0)
+    sources = add_sources(builder, plan)
+    # The true contact wrench, the sampled joint state and the shared model evaluation.
+    sensing = add_sensing(builder, scenario, scene, plan, settings)
+    # The controller, its force loop and the activation blending.
+    control = add_controllers(builder, scenario, plan, settings, sources, sensing)
+    # Safety reflexes every controller tick (safety.py): the true state, the command before
+    # the torque limits, the true contact wrench.
+    limits = joint_limits(scene.plant)
+    add_safety_monitor(builder, scenario.safety, limits, 1.0 / scenario.controller_rate,
+                       sensing.state, control.command, sensing.contact_wrench)
+    # Torque limits and the torque loop into the plant.
+    actuation = add_actuation(builder, scenario, scene, plan, control.command, limits)
+    # The wrench the controllers see (with the force sensor's bias).
+    wrench = add_force_bias(builder, scenario, scene, plan, add_force_source(
+        builder, scenario, scene, sensing, actuation, plan.g0))
+    for system in control.controllers:
+        builder.Connect(wrench, system.GetInputPort("measured_wrench"))
+    loggers = add_loggers(builder, scenario.log_rate, {
+        "state": sensing.state, "commanded_torque": control.command,
+        "applied_torque": actuation.applied, "contact_wrench": sensing.contact_wrench,
+        "measured_wrench": wrench, "desired_motion": sources.motion,
+        "desired_force": sources.force,
+        "diagnostics": control.controller.GetOutputPort("diagnostics"),
+        "activation": control.activation})
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
+        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat)
+        add_desired_visuals(builder, meshcat, plan.trajectory, sources.motion, sources.force)
+    for name, port in [("state", sensing.state), ("actuation", actuation.applied),
+                       ("commanded_torque", control.command),
+                       ("contact_wrench", sensing.contact_wrench),
+                       ("measured_wrench", wrench)]:
+        builder.ExportOutput(port, name)
+
+    diagram = builder.Build()
+    diagram.set_name("hfic_" + type(scenario.controller).__name__)
+    return Station(scenario=scenario, diagram=diagram, plant=scene.plant,
+                   controller=control.controller, dynamics=plan.dynamics,
+                   surface=scene.surface, believed_surface=scene.believed,
+                   trajectory=plan.trajectory,
+                   force_profile=plan.force_profile, q0=plan.q0, loggers=loggers,
+                   limits=limits, pad=scene.pad)

@@ -1,0 +1,185 @@
+"""Running a scenario: `simulate` returns a `SimulationResult` of numpy logs.
+
+The result is self-contained (it carries the effective scenario YAML, the versions of
+hfic_drake and Drake that made it, and the surface-frame quantities computed from the logs),
+saves to and loads from a single `.npz` file, and is what the metrics, the CLI and the
+notebooks read; `produced_by()` says what made a loaded log. A run that ended early (a
+safety stop, or a signal: `Interrupted`) keeps its log up to there and is marked `partial`,
+with its `stop_reason`.
+"""
+
+import json
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator, SimulatorStatus
+from tqdm import tqdm
+
+from ..model.arm import NUM_JOINTS
+from ..model.motion import DesiredMotion
+from ..scenario.loader import dump_scenario
+from ..scenario.schema import Scenario
+from ..systems import visualization
+from . import interrupts
+from .builder import Station, build_diagram
+from .results import SimulationResult, StopKind, versions
+
+_TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition  # a safety stop
+_CHUNK = 0.05  # [s] of simulated time between progress updates
+_PROGRESS_AFTER = 2.0  # [s] of wall time before a progress bar appears
+
+
+class Interrupted(Exception):
+    """A run ended by a signal (interrupts.py); `result` is its partial log. A command of
+    several runs sets `variant` and `where` (which run it was)."""
+
+    def __init__(self, result: SimulationResult):
+        super().__init__(result.stop_reason)
+        self.result = result
+        self.variant = ""
+        self.where = ""
+
+
+class _TenthLines:
+    """The progress bar of a run whose stderr is not a terminal (a log file, a pipe): one
+    line each time another tenth of the run is done, no redraws."""
+
+    def __init__(self, total: float, done: float, start: float):
+        self.total, self.n, self._start, self._tenths = total, done, start, 0
+        self.update(0.0)
+
+    def update(self, step: float) -> None:
+        self.n += step
+        tenths = int(10.0 * self.n / self.total + 1e-9)
+        if tenths > self._tenths:
+            self._tenths = tenths
+            print(f"simulated {self.n:.2f}/{self.total:.2f} s ({10 * tenths} %), wall "
+                  f"{time.perf_counter() - self._start:.1f} s", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+def run_station(station: Station, duration: float, progress: bool = True,
+                before_run=None) -> SimulationResult:
+    """Simulates a built station for `duration` seconds and collects its logs.
+
+    `before_run(simulator)` may adjust the simulator (e.g. start a Meshcat recording).
+    A safety stop (safety.py) ends the run early: the result is `partial` with the
+    violation as its `stop_reason`. SIGINT or SIGTERM under the command line's handlers
+    (interrupts.py) ends it at the next chunk and raises Interrupted with the partial result."""
+    simulator = Simulator(station.diagram)
+    context = simulator.get_mutable_context()
+    if before_run is not None:
+        before_run(simulator)
+    start = time.perf_counter()
+    bar = None
+    stop_reason, stop_kind, signal_name = "", StopKind.NONE, None
+    with interrupts.deferred():
+        status = simulator.Initialize()
+        t = 0.0
+        while t < duration - 1e-12 and status.reason() != _TERMINATED:
+            signal_name = interrupts.requested()
+            if signal_name:
+                stop_reason = (f"interrupted by {signal_name} at t = {context.get_time():.3f} s "
+                               f"of {duration:.3f} s")
+                stop_kind = StopKind.SIGNAL
+                break
+            t = min(t + _CHUNK, duration)
+            status = simulator.AdvanceTo(t)
+            if bar is not None:
+                bar.update(t - bar.n)
+            elif progress and time.perf_counter() - start > _PROGRESS_AFTER:
+                bar = (tqdm(total=duration, initial=t, unit="s", desc="simulated", leave=False,
+                            mininterval=0.2, bar_format="{desc} {n:.2f}/{total:.2f} s |{bar}| "
+                            "wall {elapsed} eta {remaining}")
+                       if sys.stderr.isatty() else _TenthLines(duration, t, start))
+        if status.reason() == _TERMINATED:
+            stop_reason, stop_kind = f"safety stop: {status.message()}", StopKind.SAFETY
+    wall = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    result = _collect(station, context, wall, context.get_time(), stop_reason, stop_kind)
+    if signal_name:
+        raise Interrupted(result)
+    return result
+
+
+def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
+             progress: bool = True, *, html=None, title: str | None = None, live: bool = False,
+             on_built=None) -> SimulationResult:
+    """Builds, runs and records `scenario` (for `duration` s, default the scenario's).
+
+    With a `meshcat` the camera frames the arm, the tool, the surface and the path, and the
+    run is recorded there (`live`: the browser also follows the run, which is slower);
+    afterwards the recording is published for playback and, with `html`, saved as a
+    standalone page at that path, titled `title`. `on_built(station)` sees the built diagram
+    before the run (e.g. to write its Graphviz)."""
+    station = build_diagram(scenario, meshcat=meshcat)
+    if meshcat is not None:
+        visualization.frame_camera(meshcat, visualization.scene_points(
+            station.plant, station.q0, station.trajectory))
+    if on_built is not None:
+        on_built(station)
+    hook = None if meshcat is None else visualization.recording_hook(
+        meshcat, set_visualizations_while_recording=live)
+    result = run_station(station, scenario.duration if duration is None else duration,
+                         progress, before_run=hook)
+    if meshcat is not None:
+        if html is None:
+            visualization.publish_recording(meshcat)
+        else:
+            visualization.record_to_html(meshcat, html, title)
+    return result
+
+
+def _collect(station: Station, context, wall: float, duration: float, stop_reason: str,
+             stop_kind: StopKind) -> SimulationResult:
+
+    def log(name):
+        logger = station.loggers[name]
+        return logger.FindLog(context).sample_times(), logger.FindLog(context).data().T
+
+    t, x = log("state")
+    n = NUM_JOINTS
+    q, v = x[:, :n], x[:, n:]
+    dynamics = station.dynamics
+    model_context = dynamics.plant.CreateDefaultContext()
+    N = len(t)
+    p, R, V = np.zeros((N, 3)), np.zeros((N, 3, 3)), np.zeros((N, 6))
+    for i in range(N):
+        dynamics.plant.SetPositions(model_context, q[i])
+        X = dynamics.tcp_pose(model_context)
+        p[i], R[i] = X.translation(), X.rotation().matrix()
+        V[i] = dynamics.tcp_jacobian(model_context) @ v[i]
+    surface = station.surface
+    wrench = log("contact_wrench")[1]
+    normals = np.array([surface.gradient(pi) for pi in p])
+    pad = station.pad
+    pad_gap = np.array([surface.phi(pi + Ri @ pad.center_T) for pi, Ri in zip(p, R)]) \
+        - pad.radius
+    coords = np.array([surface.coordinates(pi) for pi in p])
+    desired = DesiredMotion.from_vector(log("desired_motion")[1])
+    coords_des = np.array([surface.coordinates(pi) for pi in desired.p])
+    scenario_yaml = dump_scenario(station.scenario)
+    monitor = station.diagram.GetSubsystemByName("safety_monitor")
+    violations = monitor.violations(monitor.GetMyContextFromRoot(context))
+    return SimulationResult(
+        scenario_yaml=scenario_yaml, controller=type(station.controller).__name__,
+        t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
+        tau_applied=log("applied_torque")[1], p_tcp=p, R_tcp=R, V_tcp=V,
+        contact_wrench=wrench, measured_wrench=log("measured_wrench")[1],
+        normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
+        phi=coords[:, 2], pad_gap=pad_gap, surface_uv=coords[:, :2], p_desired=desired.p,
+        R_desired=desired.R, V_desired=np.concatenate([desired.w, desired.v], axis=1),
+        surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
+        diagnostics=log("diagnostics")[1],
+        activation=(log("activation")[1][:, 0] if "activation" in station.loggers
+                    else np.zeros(N)),
+        torque_limits=station.limits["torque"], velocity_limits=station.limits["velocity"],
+        path_start_time=station.trajectory.path_start_time,
+        path_end_time=station.trajectory.end_time, duration=duration, wall_time_s=wall,
+        realtime_factor=duration / wall if wall > 0 else float("inf"),
+        violations_json=json.dumps([v.as_dict() for v in violations]),
+        partial=bool(stop_reason), stop_reason=stop_reason, stop_kind=stop_kind, **versions())

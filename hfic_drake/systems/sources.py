@@ -1,0 +1,51 @@
+"""The source systems of the desired motion and force: a `DesiredTrajectory` and a
+`ForceProfile` (paths.py) sampled at the context's time."""
+
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..model.motion import DesiredMotion
+from ..model.paths import DesiredTrajectory, ForceProfile
+
+
+class DesiredMotionSource(LeafSystem):
+    """The desired TCP motion of a DesiredTrajectory at the current time.
+
+    .. pydrake_system::
+
+        name: DesiredMotionSource
+        output_ports:
+        - desired_motion
+
+    - `desired_motion` (24): `DesiredMotion.to_vector()` (pose, twist and acceleration).
+    """
+
+    def __init__(self, trajectory: DesiredTrajectory):
+        super().__init__()
+        self._trajectory = trajectory
+        self.DeclareVectorOutputPort("desired_motion", BasicVector(DesiredMotion.SIZE),
+                                     self._calc, prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        output.SetFromVector(self._trajectory.motion(context.get_time()).to_vector())
+
+
+class DesiredForceSource(LeafSystem):
+    """The desired contact force of a ForceProfile at the current time.
+
+    .. pydrake_system::
+
+        name: DesiredForceSource
+        output_ports:
+        - desired_force
+
+    - `desired_force` (1): F^des(t) [N].
+    """
+
+    def __init__(self, profile: ForceProfile):
+        super().__init__()
+        self._profile = profile
+        self.DeclareVectorOutputPort("desired_force", BasicVector(1), self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        output.SetAtIndex(0, self._profile.value(context.get_time()))
