@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..model.motion import min_jerk
+from .callbacks import weak
 
 # Discrete state layout: [alpha at the start of the current transition, target (0 or 1),
 # start time of the transition, time since the switching condition has held (or -1),
@@ -100,7 +101,7 @@ class ActivationBlender(LeafSystem):
         self._enabled_index = self.DeclareDiscreteState([impedance_enabled(initial)])
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
-            "actuation", BasicVector(7), self._calc_actuation,
+            "actuation", BasicVector(7), weak(self._calc_actuation),
             prerequisites_of_calc={self.input_port_ticket(self._impedance.get_index()),
                                    self.input_port_ticket(self._force_control.get_index()),
                                    self.discrete_state_ticket(self._state)})

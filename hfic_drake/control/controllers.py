@@ -34,6 +34,7 @@ from ..model.arm import NUM_JOINTS, RobotTerms
 from ..model.motion import DesiredMotion
 from ..model.task_space import TaskSpace, task_forces_of_wrench
 from . import laws as law
+from .callbacks import weak
 from .laws import ImpedanceSettings
 from .robot_model import abstract_model_value
 
@@ -77,7 +78,7 @@ class TaskSpaceController(LeafSystem):
         self.DeclareStateOutputPort("actuation", self._tau_index)
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
         self._external_force_port = self.DeclareVectorOutputPort(
-            "external_task_force", BasicVector(n), self._calc_external_task_force,
+            "external_task_force", BasicVector(n), weak(self._calc_external_task_force),
             prerequisites_of_calc={self.input_port_ticket(self._terms_port.get_index()),
                                    self.input_port_ticket(self._task_space_port.get_index()),
                                    self.input_port_ticket(self._wrench_port.get_index())})

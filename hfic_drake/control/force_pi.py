@@ -8,6 +8,7 @@ k_P = k_I = 0 the output is exactly zero.
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from .callbacks import weak
 from .laws import advance_integral, force_pi
 
 
@@ -46,7 +47,7 @@ class ForcePIController(LeafSystem):
         self._integral_index = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort(
-            "force_feedback", BasicVector(1), self._calc_feedback,
+            "force_feedback", BasicVector(1), weak(self._calc_feedback),
             prerequisites_of_calc={self.input_port_ticket(self._measured.get_index()),
                                    self.input_port_ticket(self._desired.get_index()),
                                    self.discrete_state_ticket(self._integral_index)})

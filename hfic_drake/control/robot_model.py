@@ -15,6 +15,7 @@ from pydrake.systems.framework import LeafSystem
 from ..model.arm import ArmDynamics, NUM_JOINTS, RobotTerms
 from ..model.surfaces import SurfaceGeometry
 from ..model.task_space import TaskSpace, compute_task_space
+from .callbacks import weak
 
 
 def abstract_model_value(cls) -> AbstractValue:
@@ -59,11 +60,11 @@ class RobotModel(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * NUM_JOINTS)
         state = {self.input_port_ticket(self._state_port.get_index())}
         self._terms_port = self.DeclareAbstractOutputPort(
-            "robot_terms", lambda: abstract_model_value(RobotTerms), self._calc_terms,
+            "robot_terms", lambda: abstract_model_value(RobotTerms), weak(self._calc_terms),
             prerequisites_of_calc=state)
         self.DeclareAbstractOutputPort(
             "task_space", lambda: abstract_model_value(TaskSpace),
-            self._calc_task_space, prerequisites_of_calc=state)
+            weak(self._calc_task_space), prerequisites_of_calc=state)
 
     @property
     def dynamics(self) -> ArmDynamics:

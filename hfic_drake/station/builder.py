@@ -72,6 +72,27 @@ class Station:
     limits: dict
     pad: PadGeometry  # the tool's contact sphere, for the pad-to-surface gap
 
+    def release(self) -> None:
+        """Empties the diagram's own (hfic_drake) systems once the run is over and its logs
+        are collected; the station cannot run again.
+
+        With pydrake 1.51.1 on Python 3.11 a reference cycle through a Python LeafSystem is
+        never collected (its instance dict is traversed twice, so it always looks referenced
+        from outside), and DiagramBuilder.AddSystem makes one with every system: each
+        diagram built, with the controllers' MultibodyPlant and Pinocchio model its systems
+        hold, would stay until the process ends (docs/performance.md, "Memory"). Without
+        their attributes the systems no longer reach their builder, and the next garbage
+        collection frees the whole diagram."""
+        _empty_systems(self.diagram)
+
+
+def _empty_systems(diagram: Diagram) -> None:
+    for system in diagram.GetSystems():
+        if isinstance(system, Diagram):
+            _empty_systems(system)
+        elif type(system).__module__.startswith("hfic_drake."):
+            vars(system).clear()
+
 
 def _impedance_settings(gains: sc.ImpedanceGains, nullspace_joint: int,
                         q0: np.ndarray) -> ImpedanceSettings:

@@ -117,20 +117,23 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
     standalone page at that path, titled `title`. `on_built(station)` sees the built diagram
     before the run (e.g. to write its Graphviz)."""
     station = build_diagram(scenario, meshcat=meshcat)
-    if meshcat is not None:
-        visualization.frame_camera(meshcat, visualization.scene_points(
-            station.plant, station.q0, station.trajectory))
-    if on_built is not None:
-        on_built(station)
-    hook = None if meshcat is None else visualization.recording_hook(
-        meshcat, set_visualizations_while_recording=live)
-    result = run_station(station, scenario.duration if duration is None else duration,
-                         progress, before_run=hook)
-    if meshcat is not None:
-        if html is None:
-            visualization.publish_recording(meshcat)
-        else:
-            visualization.record_to_html(meshcat, html, title)
+    try:
+        if meshcat is not None:
+            visualization.frame_camera(meshcat, visualization.scene_points(
+                station.plant, station.q0, station.trajectory))
+        if on_built is not None:
+            on_built(station)
+        hook = None if meshcat is None else visualization.recording_hook(
+            meshcat, set_visualizations_while_recording=live)
+        result = run_station(station, scenario.duration if duration is None else duration,
+                             progress, before_run=hook)
+        if meshcat is not None:
+            if html is None:
+                visualization.publish_recording(meshcat)
+            else:
+                visualization.record_to_html(meshcat, html, title)
+    finally:
+        station.release()  # (the diagram is freed: a long study builds thousands)
     return result
 
 

@@ -6,6 +6,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..control.callbacks import weak
 from ..model.surfaces import cross
 
 
@@ -41,7 +42,7 @@ class ContactWrenchSensor(LeafSystem):
         # A function of the inputs only: with the default (every source, time included) it
         # was recomputed after every time step and again after the plant's step.
         self.DeclareVectorOutputPort(
-            "wrench", BasicVector(6), self._calc,
+            "wrench", BasicVector(6), weak(self._calc),
             prerequisites_of_calc={self.input_port_ticket(self._contact.get_index()),
                                    self.input_port_ticket(self._poses.get_index())})
 

@@ -3,6 +3,7 @@
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..control.callbacks import weak
 from ..model.motion import DesiredMotion
 from ..model.paths import DesiredTrajectory, ForceProfile
 
@@ -23,7 +24,7 @@ class DesiredMotionSource(LeafSystem):
         super().__init__()
         self._trajectory = trajectory
         self.DeclareVectorOutputPort("desired_motion", BasicVector(DesiredMotion.SIZE),
-                                     self._calc, prerequisites_of_calc={self.time_ticket()})
+                                     weak(self._calc), prerequisites_of_calc={self.time_ticket()})
 
     def _calc(self, context, output):
         output.SetFromVector(self._trajectory.motion(context.get_time()).to_vector())
@@ -44,7 +45,7 @@ class DesiredForceSource(LeafSystem):
     def __init__(self, profile: ForceProfile):
         super().__init__()
         self._profile = profile
-        self.DeclareVectorOutputPort("desired_force", BasicVector(1), self._calc,
+        self.DeclareVectorOutputPort("desired_force", BasicVector(1), weak(self._calc),
                                      prerequisites_of_calc={self.time_ticket()})
 
     def _calc(self, context, output):
