@@ -7,8 +7,8 @@ The runs are the hybrid controller of `circle_flat.yaml`, N distinct speed scale
 `--duration` simulated seconds each: short, so that the figures are those of building a
 diagram and starting a run, which a long study repeats thousands of times. Each worker runs
 one point first (its imports, its kernels, its first diagram), then the sweep starts;
-a worker's memory is the resident set of its process and of every process it started (the
-figure a nanny's or a batch system's memory limit sees), printed at the start, every 100
+a worker's memory is the resident set of its process and of every process it started (its
+run processes: the figure a batch system's memory limit sees), printed at the start, every 100
 runs and at the end. The table is checked at the end: every planned key once, no other,
 every run `ok`.
 """
@@ -20,9 +20,9 @@ import threading
 import time
 from pathlib import Path
 
-from hfic_drake.executor import dask_client
-from hfic_drake.resources import diagrams_dir
-from hfic_drake.sweep import SweepResult, load_sweep, run_point, run_sweep
+from hfic_drake.runs.executor import dask_client, in_run_process
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.runs.sweep import SweepResult, load_sweep, run_point, run_sweep
 
 _MIB = 2.0 ** 20
 
@@ -60,7 +60,9 @@ def main():
               f"hybrid) on {args.workers} workers; load average "
               f"{' '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
         with dask_client(workers=args.workers) as client:
-            client.run(run_point, sweep.points[0].scenario_yaml)  # each worker's warm-up
+            # Each worker's warm-up, as its tasks run (in its run process).
+            client.run(in_run_process, f"{run_point.__module__}:{run_point.__name__}",
+                       sweep.points[0].scenario_yaml)
             lines = []
 
             def memory(done: int) -> None:
@@ -84,15 +86,20 @@ def main():
                     memory(done)
                     mark += args.every
             wall = time.perf_counter() - start
-            memory(len(sweep.points))
+            if lines[-1][0] != len(sweep.points):
+                memory(len(sweep.points))
         first, last = lines[0][1], lines[-1][1]
         for i, worker in enumerate(first):
             print(f"  worker {i}: {first[worker]:.1f} -> {last[worker]:.1f} MiB, grew "
                   f"{last[worker] - first[worker]:.1f} MiB "
                   f"({(last[worker] - first[worker]) / len(sweep.points) * args.workers:.2f}"
                   " MiB per run it ran, if shared evenly)")
-        print(f"  {len(sweep.points) / wall * 60:.1f} runs per minute ({wall:.1f} s wall)")
         table = SweepResult.load(out)
+        inside = float(table["wall_time_s"].mean())
+        print(f"  {len(sweep.points) / wall * 60:.1f} runs per minute ({wall:.1f} s wall); a "
+              f"run takes {inside:.3f} s inside its process and "
+              f"{wall * args.workers / len(sweep.points) - inside:.3f} s around it (building "
+              "its diagram, the executor, the table)")
         planned = {p.key for p in sweep.points}
         keys = list(table["key"])
         missing, foreign = planned - set(keys), set(keys) - planned

@@ -17,7 +17,7 @@ from ..scenario.schema import Scenario, ScenarioError, path_start_time
 from ..station.results import SimulationResult
 from ..station.simulation import Interrupted, simulate
 from ..systems import visualization
-from .executor import gather, scenario_from_text, simulate_text, total_threads
+from .executor import gather, scenario_from_text, simulate_text, submit_each, total_threads
 
 
 def variant_scenario(scenario: Scenario, name: str, overrides: dict | None = None,
@@ -52,7 +52,7 @@ def compare(scenario: Scenario, names=None, progress: bool = True, log=print,
     if client is not None and html_dir is None:
         log(f"running {len(names)} variants on {total_threads(client)} Dask workers ...")
         texts = [dump_scenario(variant_scenario(scenario, name)) for name in names]
-        results = gather(client, client.map(simulate_text, texts, pure=False), stop)
+        results = gather(client, submit_each(client, simulate_text, texts), stop)
         return {name: (r, comparison_metrics(r)) for name, r in zip(names, results)}
     runs = {}
     for name in names:
@@ -109,6 +109,6 @@ def speed_curves(scenario: Scenario, names: list[str], scales: list[float],
             except Interrupted as e:
                 raise _in_run(e, n, f"variant '{n}' at speed_scale {scale:.4f}") from None
     else:
-        metrics = gather(client, client.map(metrics_of_text, texts, pure=False), stop)
+        metrics = gather(client, submit_each(client, metrics_of_text, texts), stop)
     return {n: SpeedCurve(n, scales, [m for (pn, _), m in zip(probes, metrics) if pn == n])
             for n in names}

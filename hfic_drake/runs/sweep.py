@@ -29,7 +29,7 @@ from ..scenario.loader import check_yaml_node, dump_scenario, yaml_problem
 from ..scenario.schema import ScenarioError
 from ..station.preflight import load_scenario
 from .compare import variant_scenario
-from .executor import scenario_from_text
+from .executor import scenario_from_text, submit
 
 @dc.dataclass
 class Range:
@@ -280,8 +280,12 @@ def run_point(scenario_yaml: str, run_timeout: float | None = None) -> dict:
     start = time.perf_counter()
     try:
         scenario = scenario_from_text(scenario_yaml)
-        result = run_station(build_diagram(scenario), scenario.duration, progress=False,
-                             before_run=_deadline_hook(run_timeout))
+        station = build_diagram(scenario)
+        try:
+            result = run_station(station, scenario.duration, progress=False,
+                                 before_run=_deadline_hook(run_timeout))
+        finally:
+            station.release()
     except RunTimeout as e:
         return {"status": "timeout", "error": str(e),
                 "wall_time_s": time.perf_counter() - start}
@@ -416,9 +420,8 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
     skipped = len(sweep.points) - len(todo)
     futures = {}
     for p in todo:
-        future = client.submit(run_point, p.scenario_yaml, run_timeout,
-                               key=f"hfic-run-{p.key}", pure=False)
-        futures[future] = p
+        futures[submit(client, run_point, p.scenario_yaml, run_timeout,
+                       key=f"hfic-run-{p.key}")] = p
     failed = ran = 0
     bar = tqdm(total=len(sweep.points), initial=skipped, unit="run", disable=not progress,
                dynamic_ncols=True, desc=Path(sweep.source).stem)

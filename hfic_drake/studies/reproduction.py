@@ -37,7 +37,7 @@ from ..analysis.report import format_comparison, save_speed_curves
 from ..analysis.speed_study import (Onset, SpeedCurve, SpeedRatio, curves_from_dict,
                                     format_speed_curves, speed_ratio)
 from ..runs.compare import compare, metrics_of_text, speed_curves, variant_scenario
-from ..runs.executor import dask_client, gather
+from ..runs.executor import dask_client, gather, submit_each
 from ..scenario.loader import apply_scenario_text, dump_scenario
 from ..scenario.overrides import copy_field
 from ..scenario.resources import diagrams_dir
@@ -175,8 +175,8 @@ def run_budget(results: Path = RESULTS, log=print, workers: int | None = None) -
              for (label, _), s in zip(BUDGET_STEPS, budget_scenarios(name))]
     with dask_client(workers) as client:
         log(f"running {len(texts)} runs of the force error budget ...")
-        metrics = gather(client, client.map(metrics_of_text, [t for *_, t in texts],
-                                            pure=False))
+        metrics = gather(client, submit_each(client, metrics_of_text,
+                                             [t for *_, t in texts]))
     table = {}
     for (name, label, _), m in zip(texts, metrics):
         table.setdefault(name, {})[label] = {k: m[k] for k in BUDGET_METRICS}
