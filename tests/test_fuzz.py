@@ -388,3 +388,29 @@ def test_a_brief_real_run_of_fuzzed_commands(argv, tmp_path, capsys):
             "--scenario-text", "path: !Circle {radius: 0.05, peak_speed: 0.1, revolutions: "
             "0.05, ramp_time: 0.05}\nduration: 0.4\napproach: null\nsettle_time: 0.05"]
     assert main(argv) == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [
+    ["compare", "exp3_cylinder_fast.yaml", "--scenario-text", "variants: {}"],
+    ["compare", "circle_flat.yaml", "--scenario-text", "variants: {}", "--variants", "hybrid"],
+    ["compare", "circle_flat.yaml", "--scenario-text", "variants: {}", "--workers", "2"],
+    ["speed-limit", "circle_flat.yaml", "--scenario-text", "variants: {}", "--scales", "1"],
+    ["speed-limit", "circle_flat.yaml", "--scenario-text", "variants: {}", "--scales", "1",
+     "--ratio", "hybrid,conventional"],
+    ["sweep", "no variants"],
+    ["sweep", "no variants", "--workers", "2"],
+], ids=["compare", "compare-variants", "compare-workers", "speed-limit", "speed-limit-ratio",
+        "sweep", "sweep-workers"])
+def test_nothing_to_run_is_a_one_line_error(command, tmp_path, capsys, no_simulation):
+    """An empty variant map (on the command line, or a sweep's scenario without variants)
+    leaves nothing to run: exit 2 with one `hfic: error:` line, before any simulation or
+    cluster (it was an IndexError traceback after the runs, for compare)."""
+    if command[0] == "sweep":
+        (tmp_path / "base.yaml").write_text("duration: 0.5\nvariants: {}\n")
+        (tmp_path / "sweep.yaml").write_text("scenario: base.yaml\ngrid: {speed_scale: [1]}\n")
+        argv = ["sweep", str(tmp_path / "sweep.yaml"), *command[2:]]
+    else:
+        argv = [command[0], str(diagrams_dir() / command[1]), *command[2:]]
+    outcomes = collections.Counter()
+    _clean([*argv, "--out", str(tmp_path / "out")], capsys, outcomes)
+    assert outcomes == {"exit 2": 1}

@@ -206,6 +206,9 @@ def load_sweep(path, duration: float | None = None,
                             "(the path is relative to the sweep file's folder)")
     base = load_scenario(path.parent / spec.scenario)
     variants = spec.variants or list(base.variants)
+    if not variants:
+        raise ScenarioError(f"{source}: 'variants' is empty and {spec.scenario} has no "
+                            "variants: nothing to run; name variants of the scenario")
     unknown = [v for v in variants if v not in base.variants]
     if unknown:
         raise ScenarioError(f"{source}: 'variants': unknown {unknown}; {spec.scenario} has: "
