@@ -11,7 +11,7 @@ import time
 from hfic_drake.runs.compare import compare
 from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.station.preflight import load_scenario
-from hfic_drake.studies.reproduction import RESULTS
+from hfic_drake.studies.catalog import RESULTS
 
 METRICS = ("force_rms_error_N", "force_max_error_N", "force_mean_error_N",
            "contact_loss_count", "max_penetration_m")

@@ -13,6 +13,8 @@
     hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
              [--maximize]
     hfic schema [--markdown]
+    hfic reproduce [--tune] [--run [--only NAMES]] [--budget] [--robustness] [--workers N]
+             [--check]
 
 Outputs (docs/cli.md, "Where results go"): the names hfic chooses carry a short hash of the
 effective scenario (`out/<scenario>_<controller>_<hash>.npz`), so different runs never share
@@ -606,6 +608,11 @@ def main(argv=None) -> int:
     schema.add_argument("--markdown", action="store_true",
                         help="the field reference (type, default, unit, range, meaning)")
     schema.set_defaults(func=_schema)
+    from .studies import command as studies  # (argparse only: the studies load on use)
+
+    reproduce = commands.add_parser("reproduce", help=studies.HELP)
+    studies.add_arguments(reproduce)
+    reproduce.set_defaults(func=studies.run)
     args = parser.parse_args(argv)
     try:
         with interrupts.handled():

@@ -1,8 +1,9 @@
-"""`python -m hfic_drake.reproduction`: the module entry of the studies (hfic_drake.studies)."""
+"""`python -m hfic_drake.reproduction ARGS`: the same as `hfic reproduce ARGS`
+(hfic_drake.studies.command)."""
 
 import sys
 
-from .studies.reproduction import main
+from .cli import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["reproduce", *sys.argv[1:]]))

@@ -2,6 +2,7 @@
 committed with its outputs cleared."""
 
 import ast
+import importlib.util
 import json
 import os
 import sys
@@ -24,6 +25,7 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("
 # The package modules a notebook may import besides the names of `hfic_drake` itself (its
 # public API, `hfic_drake.__all__`).
 PUBLIC_MODULES = {"hfic_drake", "hfic_drake.analysis.metrics", "hfic_drake.analysis.sweep_figures",
+                  "hfic_drake.studies.catalog", "hfic_drake.studies.figures",
                   "hfic_drake.studies.robustness", "hfic_drake.systems.visualization"}
 KERNEL = "hfic-test-python"
 
@@ -87,7 +89,11 @@ def test_notebook_uses_only_the_public_api(path):
                     f"{path.name} imports {names - set(hfic_drake.__all__)} from hfic_drake"
                 continue
             if isinstance(node, ast.ImportFrom) and node.module.startswith("hfic_drake"):
-                modules = {node.module}
+                # `from hfic_drake.studies import robustness` imports the module
+                # hfic_drake.studies.robustness
+                package = importlib.util.find_spec(node.module).submodule_search_locations
+                modules = {f"{node.module}.{a.name}" if package and importlib.util.find_spec(
+                    f"{node.module}.{a.name}") else node.module for a in node.names}
             elif isinstance(node, ast.Import):
                 modules = {a.name for a in node.names if a.name.startswith("hfic_drake")}
             else:

@@ -19,7 +19,7 @@ from hfic_drake.scenario.schema import JointFriction
 from hfic_drake.station.builder import build_diagram
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.station.simulation import simulate
-from hfic_drake.studies import reproduction
+from hfic_drake.studies import budget, catalog
 from hfic_drake.systems.friction import add_joint_friction
 
 FLAT = diagrams_dir() / "approach_flat.yaml"
@@ -86,15 +86,15 @@ def test_the_defaults_written_out_leave_the_reference_run_bit_for_bit():
                 "robot: {joint_friction: {coulomb: [0, 0, 0, 0, 0, 0, 0], "
                 "viscous: [0, 0, 0, 0, 0, 0, 0], scale: 1.0}}\n"
                 "sensing: {command_delay_ticks: 0, force_bias: 0.0}\n")
-    name, variant, duration = reproduction.REFERENCE_RUN
+    name, variant, duration = catalog.REFERENCE_RUN
     base = load_scenario(diagrams_dir() / f"{name}.yaml", f"duration: {duration}")
     written = load_scenario(diagrams_dir() / f"{name}.yaml", f"duration: {duration}\n"
                             + defaults)
     assert _subsystems(build_diagram(base)) == _subsystems(build_diagram(written))
     from hfic_drake.runs.compare import variant_scenario
     result = simulate(variant_scenario(written, variant), progress=False)
-    stored = np.load(reproduction.RESULTS / f"{name}_{variant}_{duration}s.npz")
-    for log in reproduction.REFERENCE_LOGS:
+    stored = np.load(catalog.RESULTS / f"{name}_{variant}_{duration}s.npz")
+    for log in catalog.REFERENCE_LOGS:
         assert np.array_equal(getattr(result, log), stored[log]), log
 
 
@@ -282,10 +282,10 @@ def test_the_force_bias_adds_a_constant_along_the_believed_normal():
 
 def test_the_preset_applies_to_every_budget_experiment():
     text = PRESET.read_text()
-    for name in reproduction.BUDGET_EXPERIMENTS:
+    for name in catalog.BUDGET_EXPERIMENTS:
         s = load_scenario(diagrams_dir() / f"{name}.yaml", text)
         assert s.sensing.command_delay_ticks == 1
-        assert len(reproduction.budget_scenarios(name)) == len(reproduction.BUDGET_STEPS)
+        assert len(budget.budget_scenarios(name)) == len(budget.budget_steps())
 
 
 RANDOM_SWEEP = """\

@@ -1,7 +1,8 @@
-"""The robustness study's plan and tables (hfic_drake/robustness.py), and the sweeps' random
-draws it uses: the same seed gives the same draws and the same runs, each factor changes only
-its own fields, the preset levels are the preset, a stored run is never run again, and the
-statistics are what their definitions give."""
+"""The robustness study's plan and tables (hfic_drake/studies/robustness.py, on the preset's
+imperfections of studies/preset.py), and the sweeps' random draws it uses: the same seed gives
+the same draws and the same runs, each factor changes only its own fields, the preset levels
+are the preset, the budget, the factors and the draws read the one list of imperfections, a
+stored run is never run again, and the statistics are what their definitions give."""
 
 import dataclasses as dc
 import json
@@ -18,7 +19,7 @@ from hfic_drake.scenario.overrides import copy_field, get_field
 from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.scenario.schema import ScenarioError
 from hfic_drake.station.preflight import load_scenario
-from hfic_drake.studies import robustness
+from hfic_drake.studies import budget, preset, robustness, runner
 
 
 def _write_sweep(tmp_path, random_text: str):
@@ -67,7 +68,7 @@ def test_the_same_seed_gives_the_same_draws_and_runs_in_another_interpreter():
     assert len(part.sweep.points) == len(robustness.CONTROLLERS) * len(
         robustness.MONTE_CARLO_SCALES) * robustness.MONTE_CARLO.samples
     assert len(set(part.labels)) == len(part.sweep.points)
-    code = ("from hfic_drake import robustness; "
+    code = ("from hfic_drake.studies import robustness; "
             "print('\\n'.join(p.key for p in robustness.monte_carlo_part().sweep.points))")
     keys = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True).stdout.split()
@@ -92,13 +93,14 @@ def test_the_draws_spread_the_signed_errors_by_the_presets_values():
 def test_the_factors_at_their_preset_level_are_the_whole_preset(monkeypatch):
     experiment = load_scenario(diagrams_dir() / "exp1_figure_eight_flat.yaml")
     robustness.check_factors(experiment)
-    wrong = [dc.replace(robustness.FACTORS[4], levels={
-        **robustness.FACTORS[4].levels, "preset": {"sensing.force_bias": 0.4}})]
-    monkeypatch.setattr(robustness, "FACTORS", robustness.FACTORS[:4] + wrong
-                        + robustness.FACTORS[5:])
+    imperfections = preset.IMPERFECTIONS
+    assert imperfections[4].name == "force_bias"
+    wrong = [dc.replace(imperfections[4], levels={
+        **imperfections[4].levels, "preset": {"sensing.force_bias": 0.4}})]
+    monkeypatch.setattr(preset, "IMPERFECTIONS", imperfections[:4] + wrong + imperfections[5:])
     with pytest.raises(AssertionError, match="force_bias"):
         robustness.check_factors(experiment)
-    monkeypatch.setattr(robustness, "FACTORS", robustness.FACTORS[:4] + robustness.FACTORS[5:])
+    monkeypatch.setattr(preset, "IMPERFECTIONS", imperfections[:4] + imperfections[5:])
     with pytest.raises(AssertionError, match="not the whole preset"):
         robustness.check_factors(load_scenario(diagrams_dir() / "exp1_figure_eight_flat.yaml"))
 
@@ -106,10 +108,10 @@ def test_the_factors_at_their_preset_level_are_the_whole_preset(monkeypatch):
 def test_each_factor_changes_only_its_own_fields():
     experiment = load_scenario(diagrams_dir() / "exp3_cylinder_fast.yaml")
     nominal = variant_scenario(experiment, "hybrid")
-    real = robustness._realistic(experiment, "hybrid")
-    for factor in robustness.FACTORS:
+    real = preset.realistic(experiment, "hybrid")
+    for factor in preset.IMPERFECTIONS:
         for level, values in factor.levels.items():
-            s = robustness.factor_scenario(nominal, real, factor, level)
+            s = factor.scenario(nominal, real, level)
             assert all(get_field(s, p) == v for p, v in values.items())
             for path in [*factor.copied, *(p.split("[")[0] for p in values)]:
                 copy_field(s, nominal, path)
@@ -118,7 +120,7 @@ def test_each_factor_changes_only_its_own_fields():
 
 def test_a_factor_part_has_both_references_and_every_level():
     part = robustness.factor_part("exp4")
-    levels = sum(len(f.levels) for f in robustness.FACTORS)
+    levels = sum(len(f.levels) for f in preset.IMPERFECTIONS)
     assert len(part.sweep.points) == len(robustness.CONTROLLERS) * (2 + levels)
     assert {label for label in part.labels.values() if len(label) == 2} == {
         (v, r) for v in robustness.CONTROLLERS for r in (robustness.IDEAL, robustness.NOMINAL)}
@@ -183,14 +185,55 @@ def test_a_stored_run_is_not_run_again_and_a_missing_one_is_reported(tmp_path, m
             raise RuntimeError("nothing should run")
 
     monkeypatch.setattr(robustness, "parts", lambda: [part])
-    monkeypatch.setattr(robustness, "write_tables", lambda *a: None)
+    monkeypatch.setattr(runner, "write_tables", lambda *a: None)
     _store(tmp_path / "robustness" / part.name, rows)
-    robustness.run_study(tmp_path, Client(), log=lambda *_: None, progress=False)
+    runner.run_study(tmp_path, Client(), log=lambda *_: None, progress=False)
     assert submitted == []
     first = next(iter(rows))
     (tmp_path / "robustness" / part.name / "runs" / f"{first}.json").unlink()
     with pytest.raises(RuntimeError, match="1 of 24 runs have not run yet"):
         robustness.speed_curves_of(part, tmp_path / "robustness")
     with pytest.raises(RuntimeError, match="nothing should run"):
-        robustness.run_study(tmp_path, Client(), log=lambda *_: None, progress=False)
+        runner.run_study(tmp_path, Client(), log=lambda *_: None, progress=False)
     assert submitted == [f"hfic-run-{first}"]
+
+
+def test_a_folder_of_another_version_is_run_anew(tmp_path, monkeypatch):
+    """A run stored in a part's folder that is no point of the part (another version of the
+    scenarios) empties the folder before the part runs; a folder of its own runs is kept."""
+    part = robustness.speed_part("exp2_arc_flat")
+    folder = tmp_path / "robustness" / part.name
+    _store(folder, _fake_rows(part, lambda label: 0.1))
+    logged = []
+    assert not runner.start_anew_if_stale(folder, part.sweep, logged.append)
+    stale = folder / "runs" / "stale.json"
+    stale.write_text(json.dumps({"key": "of-another-version"}))
+    assert runner.start_anew_if_stale(folder, part.sweep, logged.append)
+    assert not folder.exists() and len(logged) == 1 and str(folder) in logged[0]
+
+
+def test_the_budget_the_factors_and_the_draws_read_one_list_of_imperfections(monkeypatch):
+    """The budget adds each imperfection of the preset once (its fields), the one-factor
+    study's factors are the imperfections, and the Monte Carlo draws the fields they mark as
+    of unknown sign: one more field marked there is one more normal in the draws."""
+    names = [i.name for i in preset.IMPERFECTIONS]
+    steps = budget.budget_steps()
+    assert sorted(budget.ORDER) == sorted(names)
+    assert [label for label, _ in steps[len(budget.OWN_SETTING):]] == [
+        next(i.budget for i in preset.IMPERFECTIONS if i.name == n) for n in budget.ORDER]
+    model_error = next(fields for label, fields in steps if "model error" in label)
+    assert set(model_error) == {"controller_model.link_mass_scale",
+                                "controller_model.link_inertia_scale",
+                                "controller_model.link_error_seed",
+                                "controller_model.link_error_std",
+                                "controller_model.tool_com_offset"}
+    assert list(robustness.factor_part("exp1").labels.values())[2][1] == names[0]
+    assert set(robustness.monte_carlo_draws()[0]) == {*preset.drawn_fields(),
+                                                      *robustness.MONTE_CARLO.ranges}
+    friction = next(i for i in preset.IMPERFECTIONS if i.name == "friction")
+    more = [dc.replace(friction, drawn=("robot.joint_friction.scale",)) if i is friction else i
+            for i in preset.IMPERFECTIONS]
+    monkeypatch.setattr(preset, "IMPERFECTIONS", more)
+    draws = robustness.monte_carlo_draws()
+    assert "robot.joint_friction.scale" in draws[0]
+    assert np.std([d["robot.joint_friction.scale"] for d in draws]) > 0.5  # std: the preset's 1

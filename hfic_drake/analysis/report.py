@@ -1,6 +1,6 @@
 """What the commands report: the summary of one run and the comparison of several (text
 tables, as `hfic run`, `hfic compare` and REPRODUCTION.md print them), and the files of a
-speed study (`hfic speed-limit`, reproduction.py)."""
+speed study (`hfic speed-limit`, `hfic reproduce`)."""
 
 import json
 from pathlib import Path

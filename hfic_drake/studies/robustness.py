@@ -1,11 +1,12 @@
 """The robustness study: the hybrid controller, its PI (20) and the conventional baseline
 with its PI (6) on the realistic robot of the published-figures preset.
 
-    python -m hfic_drake.reproduction --robustness --workers 2
+    hfic reproduce --robustness --workers 2
 
 Four parts, each a resumable sweep folder `reproduction/robustness/<part>/` (a finished run
 is stored at once and never run again, `sweep.run_sweep`):
-- `factors_<exp>`: one imperfection at a time (FACTORS) at three magnitudes up to and past the
+- `factors_<exp>`: one imperfection of the preset at a time (preset.IMPERFECTIONS) at three
+  magnitudes up to and past the
   preset's value, on Exp. 1, 3 and 4, with the ideal setting and the experiment itself as
   references;
 - `monte_carlo_exp3`: every imperfection at the preset together, MONTE_CARLO.samples seeded
@@ -13,15 +14,12 @@ is stored at once and never run again, `sweep.run_sweep`):
 - `speed_exp2`, `speed_exp3`: speed curves of Exp. 2 and Exp. 3 with the preset.
 Their summaries are the tables REPRODUCTION.md renders and its criteria read:
 `robustness_factors.json`, `robustness_monte_carlo.json` and
-`<experiment>_realistic_speed_curves.json`. Every compared controller keeps the gains of its
-recorded tuning sweep: nothing is tuned for this study.
+`<experiment>_realistic_speed_curves.json` (written by runner.write_tables). Every compared
+controller keeps the gains of its recorded tuning sweep: nothing is tuned for this study.
 """
 
-import copy
 import dataclasses as dc
-import json
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -29,96 +27,28 @@ import numpy as np
 from ..analysis.speed_study import SpeedCurve
 from ..runs.compare import covering_duration, variant_scenario
 from ..runs.sweep import (Normal, RandomSamples, Range, Sweep, SweepResult, SweepSpec,
-                          draw_samples, make_point, metric_names, run_sweep, runs_belong)
-from ..scenario.loader import apply_scenario_text, dump_scenario
-from ..scenario.overrides import copy_field, get_field, with_overrides
+                          draw_samples, make_point, metric_names)
+from ..scenario.loader import dump_scenario
+from ..scenario.overrides import get_field, with_overrides
 from ..scenario.resources import diagrams_dir
-from ..scenario.schema import GroundTruth, IdealTorque
 from ..station.preflight import load_scenario
+from . import preset
+from .preset import ideal_setting, realistic
 
-PRESET = "imperfections/lwr_published.yaml"
 CONTROLLERS = ("hybrid", "hybrid_pi", "conventional_pi")
 # The experiments of the one-factor study, by the names the criteria use.
 FACTOR_EXPERIMENTS = {"exp1": "exp1_figure_eight_flat", "exp3": "exp3_cylinder_fast",
                       "exp4": "exp4_cylinder_variable_force"}
 # The two reference settings of every experiment and controller.
 IDEAL, NOMINAL = "ideal", "nominal"
-
-
-def preset_text() -> str:
-    return (diagrams_dir() / PRESET).read_text()
-
-
-def ideal_setting(s):
-    """Rigid joints with ideal torques, the true contact force, no delay: what the laws
-    assume (the first step of the force error budget)."""
-    return dc.replace(s, torque_loop=IdealTorque(), sensing=dc.replace(
-        s.sensing, force_source=GroundTruth(), measurement_delay=False))
-
-
-@dc.dataclass(frozen=True)
-class Factor:
-    """One imperfection of the preset: the dotted fields each level sets (on the experiment
-    itself), after copying `copied` from the preset (what the levels leave as the preset
-    has it: the friction's per-joint values, the seed of the link errors)."""
-
-    name: str
-    meaning: str
-    levels: dict  # level -> {dotted path: value}; the level "preset" is the preset's values
-    copied: tuple = ()
-
-
-# Three magnitudes each, up to and past the preset's value: half of it, it, and the top of the
-# bracket that docs/realistic-robot.md gives the assumed values. The command delay counts
-# whole ticks: the preset's one FRI cycle, the bracket's two, and three.
-FACTORS = [
-    Factor("model_error", "link masses and inertias (per-link error std) and the tool's "
-           "centre of mass along its axis [m]",
-           {"half": {"controller_model.link_error_std": 0.025,
-                     "controller_model.tool_com_offset[2]": 0.0025},
-            "preset": {"controller_model.link_error_std": 0.05,
-                       "controller_model.tool_com_offset[2]": 0.005},
-            "top": {"controller_model.link_error_std": 0.2,
-                    "controller_model.tool_com_offset[2]": 0.01}},
-           copied=("controller_model.link_error_seed",)),
-    Factor("surface", "the believed surface's offset along the normal [m] and tilt [deg]",
-           {"half": {"controller_model.surface_offset": 0.0005,
-                     "controller_model.surface_tilt_deg": 0.25},
-            "preset": {"controller_model.surface_offset": 0.001,
-                       "controller_model.surface_tilt_deg": 0.5},
-            "top": {"controller_model.surface_offset": 0.003,
-                    "controller_model.surface_tilt_deg": 2.0}}),
-    Factor("friction", "link-side joint friction, the preset's Coulomb and viscous values "
-           "times the scale",
-           {"half": {"robot.joint_friction.scale": 0.5},
-            "preset": {"robot.joint_friction.scale": 1.0},
-            "top": {"robot.joint_friction.scale": 5.0}},
-           copied=("robot.joint_friction",)),
-    Factor("command_delay", "whole controller ticks between the command and the torque loop",
-           {"preset": {"sensing.command_delay_ticks": 1},
-            "top": {"sensing.command_delay_ticks": 2},
-            "past": {"sensing.command_delay_ticks": 3}}),
-    Factor("force_bias", "bias of the measured normal force [N]",
-           {"half": {"sensing.force_bias": 0.25}, "preset": {"sensing.force_bias": 0.5},
-            "top": {"sensing.force_bias": 3.0}}),
-    Factor("noise", "joint position [rad], velocity [rad/s] and torque [Nm] noise (std)",
-           {"half": {"sensing.position_noise_std": 5e-6, "sensing.velocity_noise_std": 5e-4,
-                     "sensing.torque_noise_std": 0.025},
-            "preset": {"sensing.position_noise_std": 1e-5, "sensing.velocity_noise_std": 1e-3,
-                       "sensing.torque_noise_std": 0.05},
-            "top": {"sensing.position_noise_std": 1e-4, "sensing.velocity_noise_std": 1e-2,
-                    "sensing.torque_noise_std": 0.5}}),
-]
-
 # The Monte-Carlo draws: every imperfection at the preset, with the errors that differ from
 # one robot and workpiece to the next drawn. The signed ones are zero-mean normals whose
-# standard deviation is the preset's value (NORMAL_FROM_PRESET); the link errors and the
-# sensor noise are new realisations (seeds). Friction and the command delay stay the preset's.
+# standard deviation is the preset's value (the fields `drawn` of preset.IMPERFECTIONS); the
+# link errors and the sensor noise are new realisations (seeds). Friction and the command
+# delay stay the preset's.
 MONTE_CARLO = RandomSamples(samples=30, seed=20, ranges={
     "controller_model.link_error_seed": Range(0, 2 ** 31 - 1, integer=True),
     "sensing.seed": Range(0, 2 ** 31 - 1, integer=True)})
-NORMAL_FROM_PRESET = ("controller_model.surface_offset", "controller_model.surface_tilt_deg",
-                      "controller_model.tool_com_offset[2]", "sensing.force_bias")
 MONTE_CARLO_EXPERIMENT = "exp3_cylinder_fast"
 MONTE_CARLO_SCALES = (0.5, 1.0, 1.25)
 # The speed curves on the realistic robot: Exp. 2 for the cost of the force-feedback gains
@@ -130,8 +60,6 @@ SPEED_STUDIES = {
     "exp3_cylinder_fast": (("hybrid", "conventional", "conventional_damped",
                             "conventional_pi"), (0.5, 0.75, 1.0, 1.1, 1.25)),
 }
-FACTORS_TABLE = "robustness_factors"
-MONTE_CARLO_TABLE = "robustness_monte_carlo"
 # What the stored tables keep of a run's comparison metrics.
 KEPT = ("force_rms_error_N", "force_mean_error_N", "force_max_error_N", "min_force_N",
         "contact_loss_count", "within_envelope", "envelope_violation",
@@ -139,36 +67,17 @@ KEPT = ("force_rms_error_N", "force_mean_error_N", "force_max_error_N", "min_for
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 
 
-def speed_table(name: str) -> str:
-    return f"{name}_realistic_speed_curves"
-
-
-def _realistic(experiment, variant: str):
-    """The experiment's variant on the realistic robot: the whole preset on top."""
-    return apply_scenario_text(variant_scenario(experiment, variant), preset_text(), PRESET)
-
-
-def factor_scenario(s, real, factor: Factor, level: str):
-    """Experiment `s` with only `factor` at `level` (its copied fields from `real`, the
-    same experiment with the preset)."""
-    s = copy.deepcopy(s)
-    for path in factor.copied:
-        copy_field(s, real, path)
-    return with_overrides(s, factor.levels[level], f"robustness factor {factor.name}, "
-                          f"level {level}")
-
-
 def check_factors(experiment) -> None:
     """Every factor's level "preset" is the preset file's value, and the factors together
     at it make the whole preset (no imperfection of the preset is left out)."""
-    real = _realistic(experiment, CONTROLLERS[0])
+    real = realistic(experiment, CONTROLLERS[0])
     s = variant_scenario(experiment, CONTROLLERS[0])
-    for factor in FACTORS:
+    for factor in preset.IMPERFECTIONS:
         for path, value in factor.levels["preset"].items():
             if get_field(real, path) != value:
                 raise AssertionError(f"factor {factor.name}: {path} = {value} at its level "
                                      f"'preset', the preset has {get_field(real, path)}")
-        s = factor_scenario(s, real, factor, "preset")
+        s = factor.scenario(s, real, "preset")
     if dump_scenario(s) != dump_scenario(real):
         raise AssertionError("the factors at their preset levels are not the whole preset")
 
@@ -196,10 +105,10 @@ def factor_part(alias: str) -> Part:
     points, labels, parameters = [], {}, []
     for variant in CONTROLLERS:
         s = variant_scenario(experiment, variant)
-        real = _realistic(experiment, variant)
+        real = realistic(experiment, variant)
         runs = [((variant, IDEAL), {}, ideal_setting(s)), ((variant, NOMINAL), {}, s)]
-        runs += [((variant, f.name, level), values, factor_scenario(s, real, f, level))
-                 for f in FACTORS for level, values in f.levels.items()]
+        runs += [((variant, f.name, level), values, f.scenario(s, real, level))
+                 for f in preset.IMPERFECTIONS for level, values in f.levels.items()]
         for label, values, scenario in runs:
             parameters += [p for p in values if p not in parameters]
             point = make_point(len(points), variant, values, scenario)
@@ -210,11 +119,12 @@ def factor_part(alias: str) -> Part:
 
 def monte_carlo_draws() -> list[dict]:
     """The draws (seeded): the integer seeds of MONTE_CARLO, and a zero-mean normal per
-    field of NORMAL_FROM_PRESET with the preset's value as its standard deviation."""
+    drawn field of the preset's imperfections with the preset's value as its standard
+    deviation."""
     experiment = load_scenario(diagrams_dir() / f"{MONTE_CARLO_EXPERIMENT}.yaml")
-    real = _realistic(experiment, CONTROLLERS[0])
+    real = realistic(experiment, CONTROLLERS[0])
     spread = dc.replace(MONTE_CARLO, normal={
-        p: Normal(0.0, abs(float(get_field(real, p)))) for p in NORMAL_FROM_PRESET})
+        p: Normal(0.0, abs(float(get_field(real, p)))) for p in preset.drawn_fields()})
     return draw_samples(SweepSpec(random=spread), "robustness: MONTE_CARLO")
 
 
@@ -223,7 +133,7 @@ def monte_carlo_part() -> Part:
     draws = monte_carlo_draws()
     points, labels = [], {}
     for variant in CONTROLLERS:
-        real = _realistic(experiment, variant)
+        real = realistic(experiment, variant)
         for scale in MONTE_CARLO_SCALES:
             for i, draw in enumerate(draws):
                 values = {"speed_scale": scale, **draw}
@@ -244,7 +154,7 @@ def speed_part(name: str) -> Part:
     experiment = load_scenario(diagrams_dir() / f"{name}.yaml")
     points, labels = [], {}
     for variant in variants:
-        real = _realistic(experiment, variant)
+        real = realistic(experiment, variant)
         for scale in scales:
             scenario = with_overrides(real, {"speed_scale": scale, "duration": covering_duration(
                 real, scale)}, f"robustness speed curve {variant} at speed_scale {scale}")
@@ -299,7 +209,8 @@ def _rows(part: Part, folder: Path) -> dict:
 def factors_table(factor_parts: dict, folder: Path) -> dict:
     """alias -> variant -> {ideal, nominal, <factor> -> <level> -> metrics}, and the
     factors' definitions."""
-    out = {"factors": {f.name: {"meaning": f.meaning, "levels": f.levels} for f in FACTORS}}
+    out = {"factors": {f.name: {"meaning": f.meaning, "levels": f.levels}
+                       for f in preset.IMPERFECTIONS}}
     for alias, part in factor_parts.items():
         table = out.setdefault(alias, {})
         for label, row in _rows(part, folder / part.name).items():
@@ -321,7 +232,7 @@ def monte_carlo_table(part: Part, folder: Path) -> dict:
     their 95 % Wilson intervals."""
     rows = _rows(part, folder / part.name)
     out = {"draws": MONTE_CARLO.samples, "seed": MONTE_CARLO.seed,
-           "normal_std_from_preset": list(NORMAL_FROM_PRESET),
+           "normal_std_from_preset": list(preset.drawn_fields()),
            "seeds_drawn": list(MONTE_CARLO.ranges), "scales": list(MONTE_CARLO_SCALES)}
     for variant in CONTROLLERS:
         for scale in MONTE_CARLO_SCALES:
@@ -356,110 +267,3 @@ def speed_curves_of(part: Part, folder: Path) -> dict[str, SpeedCurve]:
     metric_keys = metric_names()
     return {v: SpeedCurve(v, list(scales), [{k: rows[(v, s)][k] for k in metric_keys}
                                             for s in scales]) for v in variants}
-
-
-def run_study(results: Path, client, log=print, progress: bool = True) -> None:
-    """Runs every part's missing runs on `client` (resuming), then writes the tables."""
-    folder = results / "robustness"
-    all_parts = parts()
-    total = sum(len(p.sweep.points) for p in all_parts)
-    log(f"the robustness study: {total} runs in {len(all_parts)} parts, in {folder}")
-    for part in all_parts:
-        if not runs_belong(folder / part.name, part.sweep):
-            # Runs of another version of the scenarios (a schema or model change): the
-            # study starts that part anew, as the tuning sweeps do.
-            log(f"{folder / part.name}: its runs are of another version of the scenarios; "
-                "running the part anew")
-            shutil.rmtree(folder / part.name)
-        status = run_sweep(part.sweep, folder / part.name, client, progress=progress)
-        log(f"{part.name}: {status.ran} run now, {status.skipped} stored before, "
-            f"{status.failed} failed")
-    write_tables(results, all_parts)
-
-
-def write_tables(results: Path, all_parts: list[Part] | None = None) -> None:
-    """The study's tables and figures from its stored runs."""
-    from ..analysis.report import save_speed_curves
-
-    all_parts = all_parts or parts()
-    folder = results / "robustness"
-    by_name = {p.name: p for p in all_parts}
-    factors = factors_table({a: by_name[f"factors_{a}"] for a in FACTOR_EXPERIMENTS}, folder)
-    (results / f"{FACTORS_TABLE}.json").write_text(json.dumps(factors, indent=2) + "\n")
-    mc = monte_carlo_table(by_name["monte_carlo_exp3"], folder)
-    (results / f"{MONTE_CARLO_TABLE}.json").write_text(json.dumps(mc, indent=2) + "\n")
-    for name in SPEED_STUDIES:
-        part = by_name[speed_part_name(name)]
-        save_speed_curves(speed_curves_of(part, folder), f"{name} on the realistic robot: "
-                          "speed curves", results / f"{speed_table(name)}.png",
-                          results / f"{speed_table(name)}.json")
-    factors_figure(factors, mc, results / f"{FACTORS_TABLE}.png")
-    loss_figure(mc, results / f"{MONTE_CARLO_TABLE}.png")
-
-
-def factors_figure(factors: dict, mc: dict, path: Path) -> Path:
-    """A box plot per factor and controller: the force RMS error of its runs (three levels
-    on three experiments, each run a dot), and of the Monte-Carlo draws at scale 1."""
-    from ..analysis.figures import plt
-
-    names = [f.name for f in FACTORS]
-    panels = names + ["all at the preset (Monte Carlo, scale 1)"]
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 4.2), sharey=True,
-                             constrained_layout=True)
-    colors = {"hybrid": "tab:blue", "hybrid_pi": "tab:cyan", "conventional_pi": "tab:red"}
-    for ax, panel in zip(axes, panels):
-        data = []
-        for variant in CONTROLLERS:
-            if panel in names:
-                values = [m.get("force_rms_error_N") for alias in FACTOR_EXPERIMENTS
-                          for m in factors[alias][variant][panel].values()]
-            else:
-                values = mc[variant][scale_key(1.0)]["force_rms_error_N"]
-            data.append([v for v in values if v is not None])
-        box = ax.boxplot(data, patch_artist=True, widths=0.6)
-        for patch, variant in zip(box["boxes"], CONTROLLERS):
-            patch.set_facecolor(colors[variant])
-            patch.set_alpha(0.35)
-        for i, values in enumerate(data):
-            ax.plot(np.full(len(values), i + 1.0) + np.linspace(-0.15, 0.15, len(values)),
-                    values, ".", color=colors[CONTROLLERS[i]], ms=4)
-        ax.set_xticks(range(1, len(CONTROLLERS) + 1), CONTROLLERS, rotation=30, fontsize=8)
-        ax.set_title(panel, fontsize=9)
-        ax.set_yscale("log")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("force RMS error over the path [N]")
-    fig.suptitle("Robustness: one imperfection at a time (Exp. 1, 3, 4; half, preset, top)")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def loss_figure(mc: dict, path: Path) -> Path:
-    """The contact-loss probability of the Monte-Carlo draws against the speed scale, with
-    95 % Wilson intervals, and the envelope exits."""
-    from ..analysis.figures import plt
-
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True,
-                                      constrained_layout=True)
-    for dx, variant in zip((-0.01, 0.0, 0.01), CONTROLLERS):
-        scales = [s + dx for s in mc["scales"]]
-        for ax, key, interval in ((top, "loss_probability", "loss_interval"),
-                                  (bottom, "exit_probability", "exit_interval")):
-            cells = [mc[variant][scale_key(s)] for s in mc["scales"]]
-            p = np.array([c[key] for c in cells], dtype=float)
-            # (clipped: at k = 0 or k = n an interval's end equals p up to rounding)
-            lo = np.maximum(0.0, p - np.array([c[interval][0] for c in cells]))
-            hi = np.maximum(0.0, np.array([c[interval][1] for c in cells]) - p)
-            ax.errorbar(scales, p, yerr=[lo, hi], marker="o", capsize=4, label=variant)
-    top.set_ylabel("contact-loss probability")
-    bottom.set_ylabel("envelope-exit probability")
-    bottom.set_xlabel("speed scale of Exp. 3")
-    for ax in (top, bottom):
-        ax.set_ylim(-0.02, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle(f"Exp. 3 on the realistic robot: {mc['draws']} draws per point, 95 % Wilson "
-                 "intervals")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
