@@ -59,11 +59,14 @@ def test_every_verdict_is_what_its_written_criterion_gives():
     # The robustness study's three claims, and the second arm's three, are rows once all
     # their tables are stored.
     groups = catalog.optional_tables()
-    assert set(groups) == {"robustness", "panda"}
+    assert set(groups) == {"robustness", *(arm.key for arm in catalog.ARMS)}
     robust = set(groups["robustness"]) <= set(tables)
-    panda = set(groups["panda"]) <= set(tables)
+    # Each arm's claims: Exp. 1's one, Exp. 3's two.
+    arms = sum(("exp1" in arm.experiments) + 2 * ("exp3" in arm.experiments)
+               for arm in catalog.ARMS if set(groups[arm.key]) <= set(tables))
     rows = _claim_rows(catalog.DOCUMENT.read_text())
-    assert len(rows) == 7 + 3 * robust + 3 * panda
+    assert len(rows) == 7 + 3 * robust + arms
+    assert arms == 3  # the Panda's tables are stored
     optional = {alias for group in groups.values() for alias in group}
     assert set(tables) | optional == set(stored)
     verdicts = []
@@ -74,11 +77,10 @@ def test_every_verdict_is_what_its_written_criterion_gives():
         assert criteria, row
         assert all(c.endswith(".within_envelope") for c in conditions), row
         assert conditions or cells[1] == "always", row
-        judge = lambda c: eval(c, {"__builtins__": {}, "abs": abs, "min": min}, tables)  # noqa: E731
-        if not all(judge(c) for c in conditions):
+        if not all(_python_eval(c, tables) for c in conditions):
             expected = "undecided"
         else:
-            expected = "yes" if all(judge(c) for c in criteria) else "**no**"
+            expected = "yes" if all(_python_eval(c, tables) for c in criteria) else "**no**"
         assert cells[4] == expected, row
         verdicts.append(expected)
     # Every conventional form of Exp. 1 reaches a joint-velocity limit: the rule applies there.

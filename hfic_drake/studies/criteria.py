@@ -218,7 +218,7 @@ def _baseline_reason(table, hybrid: str = "hybrid") -> str:
                f"limit)" if outside else ""))
 
 
-def _onset_text(o) -> str:
+def onset_text(o) -> str:
     if o is None:
         return "none on the grid"
     return (f"scale {o.speed_scale:.2f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} rad/s, TCP "
@@ -240,10 +240,10 @@ def fig8_criteria(alias: str) -> list[str]:
 def fig8_measured(speed) -> str:
     cs, hs = speed.curves.conventional, speed.curves.hybrid
     ratio = getattr(speed, "ratio", None)
-    return (f"speed curves: conventional contact-loss onset {_onset_text(cs.loss_onset)}, "
-            f"actuator-limit onset {_onset_text(cs.actuator_onset)}; hybrid contact-loss "
-            f"onset {_onset_text(hs.loss_onset)}, contact kept up to "
-            f"{_onset_text(hs.kept_up_to)}; joint-speed ratio: "
+    return (f"speed curves: conventional contact-loss onset {onset_text(cs.loss_onset)}, "
+            f"actuator-limit onset {onset_text(cs.actuator_onset)}; hybrid contact-loss "
+            f"onset {onset_text(hs.loss_onset)}, contact kept up to "
+            f"{onset_text(hs.kept_up_to)}; joint-speed ratio: "
             + (ratio.text if ratio else "n/a"))
 
 
@@ -253,7 +253,7 @@ def fig8_reason(speed) -> str:
         f"loses contact first at ||qdot|| {cs.loss_onset.joint_speed_norm_rad_s:.2f} rad/s"
         if cs.loss_onset else
         "never loses contact inside the robot's envelope on the grid (its actuator-limit "
-        "onset: " + _onset_text(cs.actuator_onset) + ")")
+        "onset: " + onset_text(cs.actuator_onset) + ")")
         + f", against the seed's {SEED_LOSS_ONSET} rad/s")
 
 

@@ -8,16 +8,16 @@ from ..analysis.report import format_comparison
 from ..analysis.speed_study import Onset, curves_from_dict, format_speed_curves
 from . import robustness
 from .budget import format_budget
-from .catalog import (ARMS, BUDGET, COMMAND, DIFFERENCES, EXPERIMENTS, RESULTS, SEED_HYBRID_TOP,
-                      SEED_LOSS_ONSET, SENSITIVITY, SENSITIVITY_HYBRID,
-                      SENSITIVITY_HYBRID_SCALES, SENSITIVITY_SCALES, SPEED, TITLES, Arm,
-                      FACTORS_TABLE, MONTE_CARLO_TABLE, all_tables, speed_table,
-                      tuning_sweeps)
-from .criteria import (DEGRADES, RECOVERS, ROBUSTNESS_COMMAND, UNDECIDED, UNDECIDED_RULE, NO,
-                       YES, _onset_text, claims, robustness_criteria)
+from .catalog import (ARMS, BUDGET, COMMAND, DIFFERENCES, EXPERIMENTS, FACTORS_TABLE,
+                      MONTE_CARLO_TABLE, RESULTS, SEED_HYBRID_TOP, SEED_LOSS_ONSET, SENSITIVITY,
+                      SENSITIVITY_HYBRID, SENSITIVITY_HYBRID_SCALES, SENSITIVITY_SCALES, SPEED,
+                      TITLES, Arm, all_tables, speed_table, tuning_sweeps)
+from .criteria import (DEGRADES, NO, RECOVERS, ROBUSTNESS_COMMAND, UNDECIDED, UNDECIDED_RULE,
+                       YES, claims, onset_text, robustness_criteria)
 from .preset import IMPERFECTIONS, PRESET, drawn_fields
 from .tables import LikeForLike, has, like_for_like, load, stored_curves, stored_tables
 from .tuning import scenario_gains, tuned_gains, tuning_grid
+
 
 def _budget_section(results: Path) -> list[str]:
     path = results / f"{BUDGET}.json"
@@ -137,8 +137,8 @@ def _sensitivity_section(tables: dict, results: Path) -> list[str]:
         # Lost already at the grid's slowest scale: the onset may lie below it.
         first = curve.loss_onset is not None and curve.kept_up_to is None
         rows.append(f"| {name} | {'at or below ' if first else ''}"
-                    f"{_onset_text(curve.loss_onset)} | "
-                    f"{_onset_text(curve.actuator_onset)} | {_onset_text(curve.kept_up_to)} |")
+                    f"{onset_text(curve.loss_onset)} | "
+                    f"{onset_text(curve.actuator_onset)} | {onset_text(curve.kept_up_to)} |")
     both = like_for_like(results)
     scales = ",".join(f"{x:g}" for x in SENSITIVITY_SCALES)
     hybrid_scales = ",".join(f"{x:g}" for x in SENSITIVITY_HYBRID_SCALES)
