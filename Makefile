@@ -27,7 +27,7 @@ bench: $(STAMP)
 # Re-simulates Section IV, the second arm included (41 minutes on 2 cores from a fresh clone,
 # install and first compilation included), and rewrites REPRODUCTION.md.
 reproduce: $(STAMP)
-	$(BIN)/python -m hfic_drake.reproduction --run
+	$(BIN)/hfic reproduce --run
 
 clean:
 	rm -rf out .pytest_cache

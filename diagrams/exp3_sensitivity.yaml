@@ -1,7 +1,7 @@
 # What it takes to lose contact (REPRODUCTION.md, "What it takes to lose contact at
 # 0.8 rad/s"): Experiment 3's conventional controller (literal eq. (5)) with one factor of
 # the setup changed per variant. The speed study runs every variant on a grid of speed
-# scales (`python -m hfic_drake.reproduction --run --only exp3_sensitivity`) and reads off
+# scales (`hfic reproduce --run --only exp3_sensitivity`) and reads off
 # where contact is first lost; `--only exp3_sensitivity_hybrid` runs the same setups with the
 # controller of Exp. 3's `hybrid` variant, for the like-for-like ratio.
 surface: !Cylinder {}

@@ -4,7 +4,7 @@
 # contact-loss phase that stay inside the robot's envelope. The hybrid controller's optional
 # PI (20) gets the same grid: exp3_hybrid_pi_tuning.yaml.
 #   hfic sweep diagrams/sweeps/exp3_conventional_pi_tuning.yaml --best force_rms_error_N --valid-only
-# `python -m hfic_drake.reproduction --tune` widens the grid past an outer edge that the
+# `hfic reproduce --tune` widens the grid past an outer edge that the
 # choice lies on, the same for every sweep (REPRODUCTION.md, section Tuning).
 scenario: ../exp3_cylinder_fast.yaml
 variants: [conventional_pi]
