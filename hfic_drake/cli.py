@@ -610,7 +610,7 @@ def main(argv=None) -> int:
     schema.set_defaults(func=_schema)
     from .studies import command as studies  # (argparse only: the studies load on use)
 
-    reproduce = commands.add_parser("reproduce", help=studies.HELP)
+    reproduce = commands.add_parser("reproduce", help=studies.HELP, description=studies.HELP)
     studies.add_arguments(reproduce)
     reproduce.set_defaults(func=studies.run)
     args = parser.parse_args(argv)

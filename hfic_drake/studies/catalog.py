@@ -72,19 +72,28 @@ ROBUSTNESS_TABLES = {"robust": FACTORS_TABLE, "mc": MONTE_CARLO_TABLE,
                      "exp3_real_speed": speed_table(EXPERIMENTS["exp3"])}
 
 
+# The experiments whose claims criteria.arm_claims judges on another arm.
+ARM_EXPERIMENTS = ("exp1", "exp3")
+
+
 @dc.dataclass(frozen=True)
 class Arm:
     """A further arm: some of the LWR's experiments with the LWR's paths, forces, impedance
     and variants (`diagrams/<key>/<scenario>.yaml`), its PIs tuned by the LWR's sweeps and
     edge rule (`diagrams/sweeps/<key>_<sweep>.yaml`), judged by the LWR's criteria on its own
-    tables (`<key>_<alias>`), and a section of REPRODUCTION.md. Its claims and section are in
-    the document once all its tables are stored."""
+    tables (`<key>_<alias>`), and a section of REPRODUCTION.md. Its claims are judged, and its
+    section shows its tables, once all its tables are stored."""
 
     key: str  # folder of its scenario files, and prefix of its tables and sweeps
     name: str  # what the document calls it: its claims' prefix, its column
     heading: str  # its section's title
-    experiments: tuple  # aliases of the LWR experiments it runs (criteria: exp1, exp3)
+    experiments: tuple  # aliases of the LWR experiments it runs: of ARM_EXPERIMENTS
     description: str  # the section's opening: the arm, its model and its setting
+
+    def __post_init__(self):
+        if not set(self.experiments) <= set(ARM_EXPERIMENTS):
+            raise ValueError(f"arm {self.key}: experiments {list(self.experiments)}; the "
+                             f"criteria of another arm are written for {ARM_EXPERIMENTS}")
 
     def scenario(self, alias: str) -> str:
         return f"{self.key}/{EXPERIMENTS[alias]}"

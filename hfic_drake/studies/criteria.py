@@ -377,17 +377,16 @@ def exp3_claims(alias: str, exp3, speed_alias: str, speed, scenario: str, arm: s
 
 def arm_claims(arm: Arm, t: dict) -> list[Claim]:
     """The LWR's criteria on a further arm's tables (its section), for each experiment it
-    runs: Exp. 1's claim, Exp. 3's two."""
-    def exp1(prefix):
-        return [exp1_claim(f"{prefix}_exp1", t[f"{prefix}_exp1"], arm.scenario("exp1"),
-                           f"{arm.name}, ")]
-
-    def exp3(prefix):
-        return exp3_claims(f"{prefix}_exp3", t[f"{prefix}_exp3"], arm.speed_alias(),
-                           t[arm.speed_alias()], arm.speed, f"{arm.name}, ",
-                           sensitivity_study=False)
-    builders = {"exp1": exp1, "exp3": exp3}
-    return [c for alias in arm.experiments for c in builders[alias](arm.key)]
+    runs (catalog.ARM_EXPERIMENTS): Exp. 1's claim, Exp. 3's two."""
+    out, name = [], f"{arm.name}, "
+    for alias in arm.experiments:
+        table = f"{arm.key}_{alias}"
+        if alias == "exp1":
+            out.append(exp1_claim(table, t[table], arm.scenario(alias), name))
+        else:  # exp3, with its speed curves
+            out += exp3_claims(table, t[table], arm.speed_alias(), t[arm.speed_alias()],
+                               arm.speed, name, sensitivity_study=False)
+    return out
 
 
 # How the robustness claims read the seed's words: a factor "degrades" the force tracking
