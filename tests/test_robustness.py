@@ -67,7 +67,7 @@ def test_the_same_seed_gives_the_same_draws_and_runs_in_another_interpreter():
     assert len(part.sweep.points) == len(robustness.CONTROLLERS) * len(
         robustness.MONTE_CARLO_SCALES) * robustness.MONTE_CARLO.samples
     assert len(set(part.labels)) == len(part.sweep.points)
-    code = ("from hfic_drake import robustness; "
+    code = ("from hfic_drake.studies import robustness; "
             "print('\\n'.join(p.key for p in robustness.monte_carlo_part().sweep.points))")
     keys = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True).stdout.split()
