@@ -50,6 +50,23 @@ def _claim_rows(text: str) -> list[str]:
     return lines[start:end]
 
 
+def test_an_interrupted_reproduction_exits_130_and_keeps_the_documents(monkeypatch, capsys):
+    """A signal during a run of `hfic reproduce --run` ends the command like every hfic
+    command's (exit 130, one line), before any document is written."""
+    from hfic_drake.station.simulation import Interrupted
+
+    def interrupted(**_):
+        raise Interrupted(SimpleNamespace(stop_reason="interrupted by SIGINT at t = 0.2 s"))
+
+    monkeypatch.setattr(runner, "run_all", interrupted)
+    written = []
+    monkeypatch.setattr(catalog.Path, "write_text", lambda *a, **k: written.append(a))
+    assert cli.main(["reproduce", "--run", "--only", "sim1_circle_flat"]) == 130
+    assert capsys.readouterr().err == ("hfic: interrupted by SIGINT at t = 0.2 s; the sweeps' "
+                                       "finished runs are kept (run again to resume)\n")
+    assert written == []
+
+
 def test_every_verdict_is_what_its_written_criterion_gives():
     """The rule, re-evaluated from the document's own cells: undecided when a compared run's
     `within_envelope` condition fails, else yes exactly when every criterion holds."""

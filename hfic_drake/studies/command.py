@@ -26,6 +26,7 @@ import sys
 from ..scenario.schema import ScenarioError
 from .catalog import COMMAND, DOCUMENT, README, RESULTS, RUNNABLE
 
+EXIT_INTERRUPTED = 130  # as every hfic command (cli.EXIT_INTERRUPTED)
 HELP = "run the studies of Section IV and write REPRODUCTION.md and the README's results"
 
 
@@ -50,6 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..runs.executor import dask_client
+    from ..station.simulation import Interrupted
     from . import runner
     from .render import readme_with_summary, render, render_summary
 
@@ -57,15 +59,20 @@ def run(args: argparse.Namespace) -> int:
     if only is not None and not set(only) <= set(RUNNABLE):
         raise ScenarioError(f"--only: unknown {sorted(set(only) - set(RUNNABLE))}; known: "
                             f"{sorted(set(RUNNABLE))}")
-    if args.tune:
-        runner.tune_all(workers=args.workers, only=only)
-    if args.run:
-        runner.run_all(workers=args.workers, only=only)
-    if args.budget:
-        runner.run_budget(workers=args.workers)
-    if args.robustness:
-        with dask_client(args.workers) as client:
-            runner.run_study(RESULTS, client)
+    try:
+        if args.tune:
+            runner.tune_all(workers=args.workers, only=only)
+        if args.run:
+            runner.run_all(workers=args.workers, only=only)
+        if args.budget:
+            runner.run_budget(workers=args.workers)
+        if args.robustness:
+            with dask_client(args.workers) as client:
+                runner.run_study(RESULTS, client)
+    except Interrupted as e:  # a run in this process (the reference run): no log to keep
+        print(f"hfic: {e.result.stop_reason}; the sweeps' finished runs are kept (run again "
+              "to resume)", file=sys.stderr)
+        return EXIT_INTERRUPTED
     text = render()
     readme = readme_with_summary(README.read_text(), render_summary())
     if args.check:
