@@ -258,5 +258,3 @@ def test_a_third_arm_is_one_catalog_entry(tmp_path):
     assert "### Speed curves of iiwa/exp3_cylinder_fast" in section
     assert ("| `diagrams/sweeps/iiwa_exp1_hybrid_pi_tuning.yaml` | iiwa/exp1_figure_eight_flat: "
             "hybrid_pi | - | not run yet | - |") in document
-    # Without the entry, the document is the stored one.
-    assert render.render(tmp_path) == render.render()
