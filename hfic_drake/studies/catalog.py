@@ -67,9 +67,17 @@ def speed_table(name: str) -> str:
     return f"{name}_realistic_speed_curves"
 
 
+# Its speed curves on the realistic robot, variants and scales: Exp. 2 for the cost of the
+# force-feedback gains (the same damped baseline without and with its PI; the hybrid
+# controller without and with its PI (20)), Exp. 3 for the contact-loss onsets of Fig. 8.
+ROBUSTNESS_SPEED = {
+    "exp2": (("hybrid", "hybrid_pi", "conventional_damped", "conventional_pi"),
+             (0.5, 0.75, 1.0, 1.25, 1.5, 1.75)),
+    "exp3": (("hybrid", "conventional", "conventional_damped", "conventional_pi"),
+             (0.5, 0.75, 1.0, 1.1, 1.25)),
+}
 ROBUSTNESS_TABLES = {"robust": FACTORS_TABLE, "mc": MONTE_CARLO_TABLE,
-                     "exp2_real_speed": speed_table(EXPERIMENTS["exp2"]),
-                     "exp3_real_speed": speed_table(EXPERIMENTS["exp3"])}
+                     **{f"{a}_real_speed": speed_table(EXPERIMENTS[a]) for a in ROBUSTNESS_SPEED}}
 
 
 # The experiments whose claims criteria.arm_claims judges on another arm.

@@ -33,12 +33,12 @@ from ..scenario.overrides import get_field, with_overrides
 from ..scenario.resources import diagrams_dir
 from ..station.preflight import load_scenario
 from . import preset
+from .catalog import EXPERIMENTS, ROBUSTNESS_SPEED
 from .preset import ideal_setting, realistic
 
 CONTROLLERS = ("hybrid", "hybrid_pi", "conventional_pi")
 # The experiments of the one-factor study, by the names the criteria use.
-FACTOR_EXPERIMENTS = {"exp1": "exp1_figure_eight_flat", "exp3": "exp3_cylinder_fast",
-                      "exp4": "exp4_cylinder_variable_force"}
+FACTOR_EXPERIMENTS = {a: EXPERIMENTS[a] for a in ("exp1", "exp3", "exp4")}
 # The two reference settings of every experiment and controller.
 IDEAL, NOMINAL = "ideal", "nominal"
 # The Monte-Carlo draws: every imperfection at the preset, with the errors that differ from
@@ -49,17 +49,10 @@ IDEAL, NOMINAL = "ideal", "nominal"
 MONTE_CARLO = RandomSamples(samples=30, seed=20, ranges={
     "controller_model.link_error_seed": Range(0, 2 ** 31 - 1, integer=True),
     "sensing.seed": Range(0, 2 ** 31 - 1, integer=True)})
-MONTE_CARLO_EXPERIMENT = "exp3_cylinder_fast"
+MONTE_CARLO_EXPERIMENT = EXPERIMENTS["exp3"]
 MONTE_CARLO_SCALES = (0.5, 1.0, 1.25)
-# The speed curves on the realistic robot: Exp. 2 for the cost of the force-feedback gains
-# (the same damped baseline without and with its PI; the hybrid controller without and with
-# its PI (20)), Exp. 3 for the contact-loss onsets of the seed's Fig. 8.
-SPEED_STUDIES = {
-    "exp2_arc_flat": (("hybrid", "hybrid_pi", "conventional_damped", "conventional_pi"),
-                      (0.5, 0.75, 1.0, 1.25, 1.5, 1.75)),
-    "exp3_cylinder_fast": (("hybrid", "conventional", "conventional_damped",
-                            "conventional_pi"), (0.5, 0.75, 1.0, 1.1, 1.25)),
-}
+# The speed curves on the realistic robot (catalog.ROBUSTNESS_SPEED), by scenario file.
+SPEED_STUDIES = {EXPERIMENTS[a]: design for a, design in ROBUSTNESS_SPEED.items()}
 # What the stored tables keep of a run's comparison metrics.
 KEPT = ("force_rms_error_N", "force_mean_error_N", "force_max_error_N", "min_force_N",
         "contact_loss_count", "within_envelope", "envelope_violation",
@@ -173,7 +166,7 @@ def speed_part_name(name: str) -> str:
 def parts() -> list[Part]:
     """In the order they run: the claims' runs first (the speed curves, Exp. 1's factors),
     then the Monte-Carlo draws, then the other experiments' factors."""
-    return [speed_part("exp2_arc_flat"), speed_part("exp3_cylinder_fast"), factor_part("exp1"),
+    return [*(speed_part(name) for name in SPEED_STUDIES), factor_part("exp1"),
             monte_carlo_part(), factor_part("exp3"), factor_part("exp4")]
 
 
