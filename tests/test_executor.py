@@ -13,7 +13,7 @@ from hfic_drake.runs.compare import variant_scenario
 from hfic_drake.station.preflight import load_scenario
 
 # A run process that builds 50 diagrams may grow its peak resident memory this much [MiB].
-# Measured: 0-2 MiB once the diagrams are freed (builder.Station.release); 2.8-3.3 MiB a
+# Measured: 10.8 MiB once the diagrams are freed (builder.Station.release); 2.8-3.3 MiB a
 # diagram (140-165 MiB) when pydrake keeps them.
 FIFTY_BUILDS_GROWTH_MIB = 30.0
 
