@@ -305,5 +305,5 @@ def test_factory_sphere():
 
 
 def test_factory_rejects_other_shapes():
-    with pytest.raises(TypeError, match="Capsule.*Box, Cylinder and Sphere"):
+    with pytest.raises(TypeError, match="Capsule.*Box, HalfSpace, Cylinder and Sphere"):
         surface_from_shape(Capsule(0.1, 0.2), RigidTransform())

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..scenario.schema import Cylinder  # noqa: E402
+from ..model.surfaces import geometry_of  # noqa: E402
 from ..station.results import SimulationResult  # noqa: E402
 from .metrics import (ENVELOPE_MARK, VISIBLE_LIFT_OFF_M, comparison_metrics, contact_loss_phases,
                       phase_mask)
@@ -34,12 +34,12 @@ def _save(fig, title: str, path) -> Path:
 
 
 def scenario_figure(runs: dict[str, SimulationResult], scenario, title: str, path) -> Path:
-    """`comparison_figure` with the surface coordinates of `scenario`'s surface: (x, y) in
-    metres on the table, (x [m], beta [rad]) on the cylinder."""
-    cylinder = isinstance(scenario.surface, Cylinder)
-    return comparison_figure(runs, title, path,
-                             ("x [m]", "beta [rad]") if cylinder else ("x [m]", "y [m]"),
-                             metric_coordinates=not cylinder)
+    """`comparison_figure` with the surface coordinates of `scenario`'s surface, as its
+    geometry names them (`SurfaceGeometry.axis_labels`): (x, y) in metres on the table,
+    (x [m], beta [rad]) on the cylinder, (azimuth, elevation) [rad] on the sphere."""
+    geometry = geometry_of(type(scenario.surface))
+    return comparison_figure(runs, title, path, geometry.axis_labels,
+                             metric_coordinates=geometry.metric_coordinates)
 
 
 def comparison_figure(runs: dict[str, SimulationResult], title: str, path,

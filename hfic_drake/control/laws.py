@@ -15,12 +15,12 @@ The LeafSystems in controllers.py and force_pi.py only read ports and call these
 import dataclasses as dc
 
 import numpy as np
-from numba import njit
 
 from ..model.arm import RobotTerms
+from ..model.compiled import kernel, warm_up
 from ..model.motion import DesiredMotion, orientation_error
 from ..model.task_space import (I_PHI, I_V, NUM_TASK, TaskSpace, coriolis_direction,
-                                coriolis_x_product)
+                                coriolis_x_product, task_forces_of_wrench)
 
 
 @dc.dataclass
@@ -33,7 +33,7 @@ class TaskErrors:
     yddot_des: np.ndarray  # (6,)
 
 
-@njit(cache=True)
+@kernel
 def task_error_terms(p, R, W, Wdot, velocity, desired):
     """(y_err, ydot_err, ydot_des, yddot_des) of `TaskErrors` from the TCP pose (p, R), the
     task-frame map W of task_space.py and its rate, J_bar qdot, and the desired motion as
@@ -61,7 +61,7 @@ def task_errors(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion) -> Tas
 _EIGENVALUE_FLOOR = 1e-15  # relative to the largest eigenvalue of Lambda
 
 
-@njit(cache=True)
+@kernel
 def modal_damping(Lambda: np.ndarray, K: np.ndarray, zeta: float) -> np.ndarray:
     """Damping D for the damping ratio `zeta` in every mode of (Lambda, K): the double
     diagonalization Q^T Lambda Q = I, Q^T K Q = diag(omega^2), D = Q^-T diag(2 zeta omega) Q^-1
@@ -119,27 +119,27 @@ def stiffness_matrix(translational: float, rotational: float) -> np.ndarray:
 
 # --- Seed eq. (3)-(6): impedance and the conventional force loop. ----------------------------
 
-@njit(cache=True)
+@kernel
 def impedance_wrench(K: np.ndarray, D: np.ndarray, y_err, ydot_err) -> np.ndarray:
     """Eq. (4): F_imp = -dV/dy - D ydot, with V = 1/2 y_err^T K y_err and the velocity error
     with respect to the desired motion."""
     return -(K @ y_err) - D @ ydot_err
 
 
-@njit(cache=True)
+@kernel
 def conventional_force(F_des: float, F_err: float, F_err_dot: float, F_err_int: float,
                        kp: float, kd: float, ki: float) -> float:
     """Eq. (6): F^des - K_fp F_err - K_fd dF_err/dt - K_fi int F_err, F_err = F^ext - F^des."""
     return F_des - kp * F_err - kd * F_err_dot - ki * F_err_int
 
 
-@njit(cache=True)
+@kernel
 def task_torque(g: np.ndarray, J_bar: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Eq. (3), (5) and (15): tau = g + J_bar^T F for a generalized force F in (Phi, x, v)."""
     return g + np.ascontiguousarray(J_bar.T) @ F
 
 
-@njit(cache=True)
+@kernel
 def impedance_law(g, q, W, Wdot, J_bar, velocity, Lambda_y, p, R, desired, K_x, zeta,
                   nullspace, normal_stiffness, F_normal, normal_damping_stiffness):
     """Eq. (3)-(5) in the surface frame (`impedance_torque`), on arrays: the task errors, the
@@ -163,20 +163,20 @@ def impedance_law(g, q, W, Wdot, J_bar, velocity, Lambda_y, p, R, desired, K_x, 
 
 # --- Seed eq. (14)-(19): the hybrid force-impedance law. ---------------------------------------
 
-@njit(cache=True)
+@kernel
 def motion_force(M_x, Cx_xd_des, K_x, D_x, xdd_des, x_err, xd_err) -> np.ndarray:
     """Eq. (16): F_x^ctrl = M_x xdd_des + C_x xd_des - K_x x_err - D_x xd_err, with the
     product `Cx_xd_des` = C_x xd_des (task_space.coriolis_x)."""
     return M_x @ xdd_des + Cx_xd_des - K_x @ x_err - D_x @ xd_err
 
 
-@njit(cache=True)
+@kernel
 def nullspace_force(q_v: float, q_v_des: float, v: float, k: float, d: float) -> float:
     """Footnote 5: F_v^ctrl = -k (q_v - q_v,d) - d v."""
     return -k * (q_v - q_v_des) - d * v
 
 
-@njit(cache=True)
+@kernel
 def predicted_force(J_bar, J_bar_dot, JPhi_Minv, Lambda_Phi, qdot, g, C_qdot, tau, F_ext):
     """Eq. (14) on arrays (`predicted_constraint_force`), with the external forces
     free = J_x^T F_x^ext + J_v^T F_v^ext in the free directions."""
@@ -193,7 +193,7 @@ def predicted_constraint_force(terms: RobotTerms, ts: TaskSpace, tau: np.ndarray
                            np.asarray(F_ext, dtype=float))
 
 
-@njit(cache=True)
+@kernel
 def constraint_control_force(J_bar, J_bar_dot, JPhi_Minv, Lambda_Phi, qdot, C_qdot, F_des,
                              F_x, F_v, F_ext, velocity_coupling, external_force_coupling):
     """Eq. (19) on arrays (`hybrid_constraint_force`)."""
@@ -219,7 +219,7 @@ def hybrid_constraint_force(terms: RobotTerms, ts: TaskSpace, F_des: float, F_x:
         velocity_coupling, external_force_coupling)
 
 
-@njit(cache=True)
+@kernel
 def hybrid_law(g, q, qdot, M, C_qdot, J_bar, J_bar_dot, J_bar_inv, J_bar_inv_dot, M_bar,
                JPhi_Minv, Lambda_Phi, velocity, errors, C_w, F_des, F_ext, F_pi, K_x, zeta,
                nullspace, velocity_coupling, external_force_coupling):
@@ -244,7 +244,7 @@ def hybrid_law(g, q, qdot, M, C_qdot, J_bar, J_bar_dot, J_bar_inv, J_bar_inv_dot
     return task_torque(g, J_bar, F_ctrl), F_ctrl
 
 
-@njit(cache=True)
+@kernel
 def advance_integral(integral: float, F_err: float, period: float, alpha: float,
                      F_meas: float, contact_threshold: float, ki: float,
                      integral_limit: float) -> float:
@@ -261,7 +261,7 @@ def advance_integral(integral: float, F_err: float, period: float, alpha: float,
     return integral
 
 
-@njit(cache=True)
+@kernel
 def conventional_loop_step(state, F_meas, F_des, alpha, period, lowpass, gains):
     """One tick of the conventional force loop, eq. (6): from its state [integral of F_err,
     low-passed F_err], the measured F_Phi^ext, F^des, the activation alpha, the low-pass
@@ -279,7 +279,7 @@ def conventional_loop_step(state, F_meas, F_des, alpha, period, lowpass, gains):
                      conventional_force(F_des, F_err, F_err_dot, integral_next, kp, kd, ki)])
 
 
-@njit(cache=True)
+@kernel
 def force_pi(F_meas: float, F_des: float, integral: float, kp: float, ki: float) -> float:
     """Eq. (20): F_PI = -k_P (F_Phi^ext - F^des) - k_I int (F_Phi^ext - F^des) dt."""
     return -kp * (F_meas - F_des) - ki * integral
@@ -339,3 +339,31 @@ def impedance_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion,
                          terms.p, terms.R, desired, s.K_x, float(s.damping_ratio),
                          s.nullspace(), float(normal_stiffness), float(F_normal),
                          float(normal_damping_stiffness))
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    terms, ts, n = sample.terms, sample.ts, len(sample.q)
+    s = ImpedanceSettings(K_x=stiffness_matrix(1000.0, 100.0), damping_ratio=0.7,
+                          nullspace_joint=sample.nullspace_joint, q_v_des=0.0,
+                          nullspace_stiffness=10.0, nullspace_damping=1.0)
+    desired = DesiredMotion(p=terms.p, R=terms.R, v=np.zeros(3), w=np.zeros(3),
+                            a=np.zeros(3), alpha=np.zeros(3))
+    F_ext = task_forces_of_wrench(ts.J_bar_inv, terms.J, np.array([0.0] * 5 + [10.0]))
+    tau, _ = hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s)
+    impedance_torque(terms, ts, desired, 0.0, 5.0, s, 0.0)
+    predicted_constraint_force(terms, ts, tau, F_ext)
+    hybrid_constraint_force(terms, ts, 10.0, np.zeros(5), 0.0, F_ext)
+    conventional_loop_step(np.zeros(2), 3.0, 10.0, 1.0, 1e-3, 0.2,
+                           np.array([0.5, 0.01, 20.0, 1.0, 5.0]))
+    advance_integral(0.0, 1.0, 1e-3, 1.0, 5.0, 1.0, 20.0, 5.0)
+    force_pi(3.0, 10.0, 0.1, 0.5, 20.0)
+    modal_damping(ts.Lambda_y, ts.Lambda_y, 0.7)  # (the general branch)
+    # The kernels that the others call, once from Python too (the tests call them so).
+    I6 = np.eye(6)
+    impedance_wrench(I6, I6, np.ones(6), np.ones(6))
+    task_torque(terms.g, ts.J_bar, np.ones(n))
+    motion_force(ts.M_x.copy(), np.ones(5), s.K_x, np.eye(5), np.ones(5), np.ones(5),
+                 np.ones(5))
+    nullspace_force(0.1, 0.0, 0.2, 10.0, 1.0)
+    conventional_force(10.0, 1.0, 0.0, 0.0, 0.5, 0.01, 20.0)

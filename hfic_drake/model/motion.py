@@ -6,7 +6,8 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from numba import njit
+
+from .compiled import kernel, warm_up
 
 
 @dc.dataclass
@@ -35,7 +36,7 @@ class DesiredMotion:
                              alpha=x[..., 21:24])
 
 
-@njit(cache=True)
+@kernel
 def orientation_error(R: np.ndarray, R_des: np.ndarray) -> np.ndarray:
     """Rotation vector e (world frame) with R = exp([e]x) R_des; |e| < pi."""
     R_err = R @ R_des.T
@@ -69,3 +70,12 @@ def exp_so3(e: np.ndarray) -> np.ndarray:
     k = e / angle
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    # The trajectories call it on C-order arrays and on Drake's rotation matrices, in
+    # Fortran order.
+    R_C, R_F = np.ascontiguousarray(sample.terms.R), np.asfortranarray(sample.terms.R)
+    for R, R_des in ((R_C, R_C), (R_C, R_F), (R_F, R_F)):
+        orientation_error(R, R_des)

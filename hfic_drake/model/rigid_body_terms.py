@@ -17,8 +17,9 @@ Mdot = C + C^T.
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 from pydrake.multibody.plant import MultibodyPlant
+
+from .compiled import kernel
 
 
 def _se3(X) -> pin.SE3:
@@ -89,7 +90,7 @@ def pinocchio_model(plant: MultibodyPlant, context, frame_name: str) -> pin.Mode
     return model
 
 
-@njit(cache=True)
+@kernel
 def drake_conventions(M_upper, C, g, J_pin, Jdot_pin, qdot):
     """Pinocchio's results in the conventions of `arm.RobotTerms` (and copied out of its
     Data): M from its upper triangle, Mdot = C + C^T, C qdot, and J, Jdot with the rows of

@@ -16,15 +16,25 @@ constrained normal direction and the free tangential directions, and surface coo
 
 Everything is numpy; Drake appears only in `surface_from_shape`, which turns the shape of a
 scene geometry into the matching surface.  Surfaces are immutable and stateless.
+
+Each geometry is the one place of its kind of surface: the scenario tag it builds (`tag`) and
+the Drake shapes it is made from (`from_shape`), its compiled frame, where a path may go on it
+(`path_exits`, `extent`; the preflight checks ask), how its pose may not be (`pose_problem`),
+the names of its coordinates in figures (`axis_labels`) and a small instance for the
+kernels' warm-up (`example`). A new surface is a tag in the schema, a `SurfaceGeometry` here
+and a model file (docs/architecture.md).
 """
 
 import abc
+import inspect
 import math
 
 import numpy as np
-from numba import njit
 import pydrake.geometry as geometry
 from pydrake.math import RigidTransform
+
+from ..scenario import schema as sc
+from .compiled import kernel, warm_up
 
 # |R^T R - I| allowed in a rotation matrix given by the caller (Drake's own are ~1e-15).
 _ROTATION_TOL = 1e-9
@@ -40,7 +50,7 @@ _WORLD_X = np.array([1.0, 0.0, 0.0])
 _WORLD_Z = np.array([0.0, 0.0, 1.0])
 
 
-@njit(cache=True)
+@kernel
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b of two 3-vectors (np.cross costs ~30 us a call in the 1 kHz loop)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
@@ -76,6 +86,39 @@ class SurfaceGeometry(abc.ABC):
 
     #: A short label of the kind of surface ("plane", "cylinder", "sphere").
     name: str
+    #: The scenario's surface entry (a dataclass of `schema.Surface`) this geometry builds;
+    #: its `SHAPES` name the Drake shapes `from_shape` takes.
+    tag: type
+    #: The surface coordinates (u, v) as figures label them, and whether both are lengths
+    #: (then a path view keeps equal axes).
+    axis_labels: tuple[str, str] = ("u [m]", "v [m]")
+    metric_coordinates: bool = True
+
+    @classmethod
+    @abc.abstractmethod
+    def from_shape(cls, shape, X_WG: RigidTransform, R_WB: np.ndarray | None,
+                   top: tuple[float, float] | None) -> "SurfaceGeometry":
+        """The surface of the Drake shape `shape` (one of `tag.SHAPES`) posed at X_WG, on a
+        body with rotation R_WB; `top`: the (width, depth) of a plane's extent when its
+        shape has none (see `surface_from_shape`)."""
+
+    @classmethod
+    @abc.abstractmethod
+    def example(cls) -> "SurfaceGeometry":
+        """A small instance (the warm-up calls its compiled frame once)."""
+
+    def path_exits(self, uv: np.ndarray) -> int | None:
+        """The index of the first of a path's surface coordinates `uv` (N, 2) that lies
+        outside where a path may go (`extent`); None if every one is inside."""
+        return None
+
+    def extent(self) -> str:
+        """Where a path may go, for a message: "allowed <this>"."""
+        return "anywhere"
+
+    def pose_problem(self) -> str | None:
+        """Why the arm cannot work on the surface in its pose (one sentence), or None."""
+        return None
 
     @abc.abstractmethod
     def phi(self, p_W: np.ndarray) -> float:
@@ -123,9 +166,14 @@ class PlaneGeometry(SurfaceGeometry):
     """
 
     name = "plane"
+    tag = sc.Plane
+    axis_labels = ("x [m]", "y [m]")
 
-    def __init__(self, origin_W, R_WP):
+    def __init__(self, origin_W, R_WP, top: tuple[float, float] | None = None):
+        """`top`: the (width, depth) of the plane's face centred at the origin, where a path
+        may go (None: unbounded)."""
         self._origin = _frozen(_vector3(origin_W, "origin_W"))
+        self._half = None if top is None else np.array(top, dtype=float) / 2.0
         R = np.array(R_WP, dtype=np.float64)
         if R.shape != (3, 3):
             raise ValueError(f"R_WP must be a 3x3 matrix, got shape {R.shape}")
@@ -162,6 +210,44 @@ class PlaneGeometry(SurfaceGeometry):
 
     def point(self, u: float, v: float) -> np.ndarray:
         return self._origin + float(u) * self._R[:, 0] + float(v) * self._R[:, 1]
+
+    @classmethod
+    def from_shape(cls, shape, X_WG, R_WB=None, top=None):
+        R_WG = X_WG.rotation().matrix()
+        if isinstance(shape, geometry.Box):
+            # The (infinite) plane of its +z face; a path stays inside the face.
+            return cls(X_WG.multiply(np.array([0.0, 0.0, shape.height() / 2.0])), R_WG,
+                       (shape.width(), shape.depth()))
+        n = R_WG[:, 2]  # a HalfSpace
+        x = (R_WG if R_WB is None else np.asarray(R_WB, dtype=float))[:, 0]
+        t1 = x - (x @ n) * n
+        if np.linalg.norm(t1) <= _PARALLEL_TOL:
+            raise ValueError("surface_from_shape: the half-space normal is the body's x axis")
+        t1 /= np.linalg.norm(t1)
+        return cls(X_WG.translation(), np.column_stack([t1, cross(n, t1), n]), top)
+
+    @classmethod
+    def example(cls):
+        return cls(np.zeros(3), np.eye(3))
+
+    def path_exits(self, uv):
+        if self._half is None:
+            return None  # a plane without a top: no edges to stay inside
+        outside = np.flatnonzero(np.any(np.abs(uv) > self._half, axis=1))
+        return int(outside[0]) if len(outside) else None
+
+    def extent(self) -> str:
+        if self._half is None:
+            return "anywhere"
+        return f"|u| <= {self._half[0]} m and |v| <= {self._half[1]} m (the table's top)"
+
+    def pose_problem(self) -> str | None:
+        normal = self._R[:, 2]
+        if normal[2] >= 0.0:
+            return None
+        return (f"turns the table upside down: its top face's normal is "
+                f"{np.round(normal, 3)}; the arm works from above, so the normal must not "
+                "point below the horizon (z component >= 0)")
 
 
 class _RadialGeometry(SurfaceGeometry):
@@ -205,9 +291,14 @@ class CylinderGeometry(_RadialGeometry):
     """
 
     name = "cylinder"
+    tag = sc.Cylinder
+    axis_labels = ("x [m]", "beta [rad]")
+    metric_coordinates = False
 
-    def __init__(self, center_W, axis_W, radius, zero_direction_W):
+    def __init__(self, center_W, axis_W, radius, zero_direction_W, length: float = math.inf):
+        """`length`: of the cylinder, centred at `center_W`; a path stays between its ends."""
         self._center = _frozen(_vector3(center_W, "center_W"))
+        self._half_length = float(length) / 2.0
         axis = _vector3(axis_W, "axis_W")
         axis_norm = np.linalg.norm(axis)
         if not axis_norm > 0.0:
@@ -250,6 +341,26 @@ class CylinderGeometry(_RadialGeometry):
         return (self._center + float(u) * self._a
                 + self._radius * (np.cos(beta) * self._e1 + np.sin(beta) * self._e2))
 
+    @classmethod
+    def from_shape(cls, shape, X_WG, R_WB=None, top=None):
+        axis = X_WG.rotation().matrix()[:, 2]
+        # The direction normal to the axis closest to world +z is z's projection onto that
+        # normal plane; the constructor does the projection.
+        vertical = np.linalg.norm(_WORLD_Z - axis[2] * axis) <= _PARALLEL_TOL
+        return cls(X_WG.translation(), axis, shape.radius(),
+                   _WORLD_X if vertical else _WORLD_Z, shape.length())
+
+    @classmethod
+    def example(cls):
+        return cls(np.zeros(3), [1.0, 0.0, 0.0], 0.1, [0.0, 0.0, 1.0])
+
+    def path_exits(self, uv):
+        outside = np.flatnonzero(np.abs(uv[:, 0]) > self._half_length)
+        return int(outside[0]) if len(outside) else None
+
+    def extent(self) -> str:
+        return f"|u| <= {self._half_length} m (between the cylinder's ends)"
+
 
 class SphereGeometry(_RadialGeometry):
     """A sphere; phi = |p - c| - radius.
@@ -267,6 +378,11 @@ class SphereGeometry(_RadialGeometry):
     """
 
     name = "sphere"
+    tag = sc.Sphere
+    axis_labels = ("azimuth [rad]", "elevation [rad]")
+    metric_coordinates = False
+    # Above it the frame's tangent reference is world x (the pole cone, `_POLE_COS`).
+    POLE_CONE_ELEVATION = math.asin(_POLE_COS)
 
     def __init__(self, center_W, radius):
         self._center = _frozen(_vector3(center_W, "center_W"))
@@ -301,8 +417,30 @@ class SphereGeometry(_RadialGeometry):
             np.sin(elevation),
         ])
 
+    @classmethod
+    def from_shape(cls, shape, X_WG, R_WB=None, top=None):
+        return cls(X_WG.translation(), shape.radius())
 
-@njit(cache=True)
+    @classmethod
+    def example(cls):
+        return cls(np.zeros(3), 0.1)
+
+    def path_exits(self, uv):
+        """The arm works from above: the upper half (elevation in [0, pi/2]), and on one side
+        of the pole cone, since the frame jumps where its reference switches."""
+        elevation = uv[:, 1]
+        in_cone = elevation > self.POLE_CONE_ELEVATION
+        outside = np.flatnonzero((elevation < 0.0) | (elevation > np.pi / 2)
+                                 | (in_cone != in_cone[0]))
+        return int(outside[0]) if len(outside) else None
+
+    def extent(self) -> str:
+        return (f"0 <= v <= {np.pi / 2:.4f} rad (the upper half), all of the path on one side "
+                f"of v = {self.POLE_CONE_ELEVATION:.4f} rad (the pole cone, where the frame's "
+                "tangent reference switches)")
+
+
+@kernel
 def _frame_columns(a, b, c):
     """The 3x3 matrix [a, b, c] of three column vectors (C order)."""
     X = np.empty((3, 3))
@@ -310,7 +448,7 @@ def _frame_columns(a, b, c):
     return X
 
 
-@njit(cache=True)
+@kernel
 def _cylinder_frame(center, a, radius, radial_projector, p, pdot):
     """(phi, [t1, t2, n], d/dt [t1, t2, n]) of the cylinder: t1 = a, t2 = n x a, n radial;
     n = grad phi, so ndot = Hess(phi) pdot, and the axis a is constant."""
@@ -324,7 +462,7 @@ def _cylinder_frame(center, a, radius, radial_projector, p, pdot):
             _frame_columns(np.zeros(3), cross(ndot, a), ndot))
 
 
-@njit(cache=True)
+@kernel
 def _sphere_frame(center, radius, p, pdot):
     """(phi, [t1, t2, n], d/dt [t1, t2, n]) of the sphere: n radial, t1 the normalised
     projection of the reference k (world z, world x near the poles) onto the tangent plane,
@@ -347,39 +485,54 @@ def _sphere_frame(center, radius, p, pdot):
             _frame_columns(t1dot, t2dot, ndot))
 
 
-def surface_from_shape(shape, X_WG: RigidTransform,
-                       R_WB: np.ndarray | None = None) -> SurfaceGeometry:
-    """The constraint surface of a Drake shape `shape` posed at X_WG in the world.
+def geometries() -> list[type]:
+    """Every concrete `SurfaceGeometry` (its subclasses, a test's own included)."""
+    found, queue = [], [SurfaceGeometry]
+    for cls in queue:  # (in the order of definition, breadth first)
+        queue.extend(cls.__subclasses__())
+        if not inspect.isabstract(cls):
+            found.append(cls)
+    return found
+
+
+def geometry_of(tag: type) -> type:
+    """The `SurfaceGeometry` that builds the scenario's surface entry `tag` (schema.Surface)."""
+    for cls in geometries():
+        if cls.tag is tag:
+            return cls
+    raise TypeError(f"no surface geometry builds !{tag.__name__}")
+
+
+def surface_from_shape(shape, X_WG: RigidTransform, R_WB: np.ndarray | None = None,
+                       top: tuple[float, float] | None = None) -> SurfaceGeometry:
+    """The constraint surface of a Drake shape `shape` posed at X_WG in the world: the
+    `from_shape` of the geometry whose tag takes the shape (its `SHAPES`).
 
     - `HalfSpace`: the plane of its boundary through X_WG's origin, outward normal n the z
       axis of R_WG. Drake picks a half-space frame's x and y axes itself, so the tangents
       follow R_WB (the frame of the body it belongs to, default R_WG): t1 is the x axis of
-      R_WB projected onto the plane, t2 = n x t1 (R_WP = R_WB when the normal is its z).
+      R_WB projected onto the plane, t2 = n x t1 (R_WP = R_WB when the normal is its z). A
+      half-space has no edges of its own: `top`, the (width, depth) of the face a path stays
+      on (preflight reads it off the body's visual box), or unbounded.
     - `Box`: the (infinite) plane of its +z face, origin X_WG * (0, 0, height/2), R_WP = R_WG;
-      the box's lateral extent is ignored, as the controller never leaves the face.
+      a path stays inside the face.
     - `Cylinder`: the infinite cylinder about the geometry z axis through X_WG's origin; beta = 0
-      faces world +z (the top of a horizontal cylinder), or world +x if the axis is vertical.
+      faces world +z (the top of a horizontal cylinder), or world +x if the axis is vertical;
+      a path stays between its ends.
     - `Sphere`: the sphere about X_WG's origin.
     """
-    R_WG = X_WG.rotation().matrix()
-    if isinstance(shape, geometry.HalfSpace):
-        n = R_WG[:, 2]
-        x = (R_WG if R_WB is None else np.asarray(R_WB, dtype=float))[:, 0]
-        t1 = x - (x @ n) * n
-        if np.linalg.norm(t1) <= _PARALLEL_TOL:
-            raise ValueError("surface_from_shape: the half-space normal is the body's x axis")
-        t1 /= np.linalg.norm(t1)
-        return PlaneGeometry(X_WG.translation(), np.column_stack([t1, cross(n, t1), n]))
-    if isinstance(shape, geometry.Box):
-        return PlaneGeometry(X_WG.multiply(np.array([0.0, 0.0, shape.height() / 2.0])), R_WG)
-    if isinstance(shape, geometry.Cylinder):
-        axis = R_WG[:, 2]
-        # The direction normal to the axis closest to world +z is z's projection onto that
-        # normal plane; the CylinderGeometry constructor does the projection.
-        vertical = np.linalg.norm(_WORLD_Z - axis[2] * axis) <= _PARALLEL_TOL
-        return CylinderGeometry(X_WG.translation(), axis, shape.radius(),
-                        _WORLD_X if vertical else _WORLD_Z)
-    if isinstance(shape, geometry.Sphere):
-        return SphereGeometry(X_WG.translation(), shape.radius())
+    for cls in geometries():
+        if type(shape).__name__ in cls.tag.SHAPES:
+            return cls.from_shape(shape, X_WG, R_WB, top)
+    *names, last = [name for cls in geometries() for name in cls.tag.SHAPES]
     raise TypeError(f"surface_from_shape: unsupported shape type {type(shape).__name__}; "
-                    "supported are HalfSpace, Box, Cylinder and Sphere")
+                    f"supported are {', '.join(names)} and {last}")
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    # The frame of every kind of surface (the believed one's was loaded by the sample).
+    for cls in geometries():
+        cls.example().local_frame(np.array([0.0, 0.0, 0.2]), np.ones(3))
+    # (The frames call it; once from Python too, as the tests do.)
+    _frame_columns(np.ones(3), np.ones(3), np.ones(3))

@@ -17,9 +17,9 @@ The arithmetic is compiled (numba `njit`, cached on disk: `task_space_terms` is 
 import dataclasses as dc
 
 import numpy as np
-from numba import njit
 
 from .arm import RobotTerms
+from .compiled import kernel, warm_up
 from .surfaces import SurfaceGeometry
 
 NUM_TASK = 6  # m: the full Cartesian space
@@ -91,13 +91,13 @@ def coriolis_x(ts: TaskSpace, M: np.ndarray, C: np.ndarray, xdot: np.ndarray) ->
     return coriolis_x_product(ts.J_bar_inv, ts.J_bar_inv_dot, M, xdot, C @ w)
 
 
-@njit(cache=True)
+@kernel
 def coriolis_direction(J_bar_inv, xdot):
     """w = A_x xdot, the joint velocity whose C(q, qdot) w `coriolis_x_product` needs."""
     return np.ascontiguousarray(J_bar_inv[:, 1:6]) @ xdot
 
 
-@njit(cache=True)
+@kernel
 def coriolis_x_product(J_bar_inv, J_bar_inv_dot, M, xdot, C_w):
     """C_x xdot = A_x^T (M Adot_x xdot + C A_x xdot), eq. (11), given C_w = C(q, qdot) A_x
     xdot (A_x: the x columns of A = J_bar^-1 without its constraint column, eq. (10))."""
@@ -106,7 +106,7 @@ def coriolis_x_product(J_bar_inv, J_bar_inv_dot, M, xdot, C_w):
     return A_x.T @ (M @ (A_x_dot @ xdot) + C_w)
 
 
-@njit(cache=True)
+@kernel
 def task_frame_map(S: np.ndarray) -> np.ndarray:
     """W (6x6) with [Phi_dot; x_dot] = W [omega; v] for a world twist at the TCP.
 
@@ -118,7 +118,7 @@ def task_frame_map(S: np.ndarray) -> np.ndarray:
     return W
 
 
-@njit(cache=True)
+@kernel
 def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, float]:
     """J^-1, or a damped least-squares inverse when cond(J) > max_condition, so that the
     torques stay finite near singularities; returns (inverse, condition number). Both from
@@ -134,7 +134,7 @@ def damped_inverse(J: np.ndarray, max_condition: float) -> tuple[np.ndarray, flo
     return (Vt.T * (s / (s ** 2 + lam2))) @ U.T, condition
 
 
-@njit(cache=True)
+@kernel
 def damped_spd_inverse(X: np.ndarray, max_condition: float) -> np.ndarray:
     """Inverse of a symmetric positive (semi-)definite matrix whose eigenvalues are first
     lifted to at least max_eigenvalue / max_condition^2: near a singularity the task
@@ -144,7 +144,7 @@ def damped_spd_inverse(X: np.ndarray, max_condition: float) -> np.ndarray:
     return (V / np.maximum(w, floor)) @ V.T
 
 
-@njit(cache=True)
+@kernel
 def task_space_terms(M, Mdot, J, Jdot, qdot, S, S_dot, nullspace_joint, max_condition):
     """J_bar (9), its inverse (10), the terms of (11) and (14) and their rates from the
     model terms at one state and the surface frame S = [t1, t2, n] at the TCP with its rate.
@@ -221,7 +221,19 @@ def external_task_forces(ts: TaskSpace, tau_ext: np.ndarray) -> np.ndarray:
     return -(ts.J_bar_inv.T @ tau_ext)
 
 
-@njit(cache=True)
+@kernel
 def task_forces_of_wrench(J_bar_inv, J, wrench):
     """Eq. (12) for a TCP wrench: F^ext = -J_bar^-T J^T wrench."""
     return -(np.ascontiguousarray(J_bar_inv.T) @ (np.ascontiguousarray(J.T) @ wrench))
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    # (compute_task_space, which made the sample, called task_space_terms.)
+    terms, ts = sample.terms, sample.ts
+    task_forces_of_wrench(ts.J_bar_inv, terms.J, np.array([0.0] * 5 + [10.0]))
+    coriolis_x_product(ts.J_bar_inv, ts.J_bar_inv_dot, terms.M, np.ones(5),
+                       np.ones(len(sample.q)))
+    task_frame_map(ts.S)
+    damped_inverse(ts.J_bar, 1e4)
+    damped_spd_inverse(ts.Lambda_y, 1e4)

@@ -2,10 +2,10 @@
 
 A scenario names the arm (a tagged union: `!Lwr4Plus` or `!Panda`, each entry holding its
 model file, frames, q0, null-space joint and torque loop) and the tool, the surface (a tagged
-union: `!Plane` or `!Cylinder`), the controller (a tagged union: `!HybridForceImpedance`,
-`!Conventional`, `!CartesianImpedance`, `!GravityCompensation`), the desired motion (an
-optional approach, then a path on the surface), the desired force, the rates and the
-plant/contact settings.
+union: `!Plane`, `!Cylinder` or `!Sphere`), the controller (a tagged union:
+`!HybridForceImpedance`, `!Conventional`, `!CartesianImpedance`, `!GravityCompensation`), the
+desired motion (an optional approach, then a path on the surface), the desired force, the
+rates and the plant/contact settings.
 
 Naming rule: a schema type is named as its YAML tag (the file format's vocabulary); what is
 built from it is named for its role (`surfaces.PlaneGeometry`, `observer.MomentumObserverSystem`,
@@ -235,7 +235,22 @@ class Cylinder(_SurfaceEntry):
     SHAPES = ("Cylinder",)
 
 
-Surface = Plane | Cylinder
+@dc.dataclass
+class Sphere(_SurfaceEntry):
+    """A ball (a dome): the model's `surface` sphere; the path's (u, v) are its azimuth about
+    world z from world x and its elevation (rad), in the upper half."""
+
+    model: str = param("package://hfic_drake/sphere.sdf",
+                       meaning="model file with one link and a Sphere collision geometry "
+                       "'surface'")
+    X_WS: Transform = param(factory=lambda: _transform([0.55, 0.0, 0.1]), unit="m, deg",
+                            meaning="pose of the model frame (the sphere's centre) in the "
+                            "world")
+
+    SHAPES = ("Sphere",)
+
+
+Surface = Plane | Cylinder | Sphere
 
 
 # ---------------------------------------------------------------------------------------------

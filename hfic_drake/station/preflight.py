@@ -3,21 +3,20 @@
 `validate_scenario` checks what a scenario says on its own (ranges, lengths, choices); this
 module checks what needs the models: the URLs resolve and parse, the arm has its 7 joints,
 q0 is within the joint limits, the surface tag matches the surface model's geometry, a plane
-faces up, the path stays on the surface (inside the table's top, between the cylinder's
-ends), and the null-space joint keeps J_bar (9) regular at q0. Every failure is a
+faces up, the path stays where its geometry allows (inside the table's top, between the
+cylinder's ends, on the sphere's upper half: `SurfaceGeometry.path_exits`), and the null-space joint keeps J_bar (9) regular at q0. Every failure is a
 ScenarioError naming the source, the field and what is allowed.
 
 The parsed models are cached per URL: a compare or a fuzz test checks many variants.
 """
 
 import functools
-import math
 import typing
 from pathlib import Path
 
 import numpy as np
 import pydrake.geometry as drake_geometry
-from pydrake.geometry import Box, HalfSpace, Role, SceneGraph
+from pydrake.geometry import Box, Role, SceneGraph
 from pydrake.multibody.parsing import PackageMap
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
@@ -120,49 +119,38 @@ def _check_q0(s: sc.Scenario, limits: dict, source: str) -> np.ndarray:
     return q0
 
 
-def _surface(s: sc.Scenario, shape, X_BG, source: str):
+def _surface(s: sc.Scenario, shape, X_BG, top, source: str):
     spec = s.surface
     tag = type(spec).__name__
     if not isinstance(shape, _SHAPES[type(spec)]):
         fits = [t.__name__ for t, kind in _SHAPES.items() if isinstance(shape, kind)]
+        shapes = [name for kind in _SHAPES for name in kind.SHAPES]
         raise sc.ScenarioError(
             f"{source}: 'surface' is !{tag} but the 'surface' geometry of {spec.model} is a "
             f"{type(shape).__name__}; " + (f"write !{fits[0]}" if fits else
-                                            "use a model with a box, a plane or a cylinder"))
+                                            "use a model with a " + ", ".join(shapes)))
     X_WB = spec.X_WS.GetDeterministicValue()  # (as the builder poses it)
-    surface = surface_from_shape(shape, X_WB @ X_BG, X_WB.rotation().matrix())
-    if isinstance(spec, sc.Plane):
-        normal = surface.frame(surface.point(0.0, 0.0))[:, 2]
-        if normal[2] < 0.0:
-            raise sc.ScenarioError(
-                f"{source}: 'surface.X_WS' turns the table upside down: its top face's normal "
-                f"is {np.round(normal, 3)}; the arm works from above, so the normal must not "
-                "point below the horizon (z component >= 0)")
+    surface = surface_from_shape(shape, X_WB @ X_BG, X_WB.rotation().matrix(), top)
+    problem = surface.pose_problem()
+    if problem:
+        raise sc.ScenarioError(f"{source}: 'surface.X_WS' {problem}")
     return surface
 
 
-def _check_path(s: sc.Scenario, surface, shape, top, source: str) -> None:
-    """Every point of the path (the approach ends at its start) lies on the surface."""
+def _check_path(s: sc.Scenario, surface, source: str) -> None:
+    """Every point of the path (the approach ends at its start) lies where the surface's
+    geometry allows a path."""
     try:
         path = make_path(s.path, surface, s.speed_scale)
     except ValueError as e:
         raise sc.ScenarioError(f"{source}: {e}") from None
     times = np.linspace(0.0, path.duration, _PATH_SAMPLES if path.duration > 0 else 1)
     uv = np.array([path.uv(t) for t in times])
-    if isinstance(shape, (Box, HalfSpace)):
-        if top is None:
-            return  # a plane without a box: no edges to stay inside
-        half = np.array(top) / 2.0
-        limit = f"|u| <= {half[0]} m and |v| <= {half[1]} m (the table's top)"
-    else:
-        half = np.array([shape.length() / 2.0, math.inf])
-        limit = f"|u| <= {half[0]} m (between the cylinder's ends)"
-    outside = np.flatnonzero(np.any(np.abs(uv) > half, axis=1))
-    if len(outside):
-        i = outside[0]
+    i = surface.path_exits(uv)
+    if i is not None:
         raise sc.ScenarioError(
             f"{source}: 'path' leaves the surface: at t = {times[i]:.3f} s into the path it "
-            f"is at (u, v) = ({uv[i, 0]:.4f}, {uv[i, 1]:.4f}); allowed {limit}")
+            f"is at (u, v) = ({uv[i, 0]:.4f}, {uv[i, 1]:.4f}); allowed {surface.extent()}")
 
 
 def _check_nullspace(s: sc.Scenario, dynamics: ArmDynamics, surface, q0: np.ndarray,
@@ -195,8 +183,8 @@ def check_models(s: sc.Scenario, source: str = "scenario") -> None:
     dynamics, limits, shape, X_BG, top = _models(s, source)
     _check_plant_config(s, source)
     q0 = _check_q0(s, limits, source)
-    surface = _surface(s, shape, X_BG, source)
-    _check_path(s, surface, shape, top, source)
+    surface = _surface(s, shape, X_BG, top, source)
+    _check_path(s, surface, source)
     _check_nullspace(s, dynamics, surface, q0, source)
 
 

@@ -50,20 +50,20 @@ The pure functions below are the math; `MomentumObserverSystem` is the LeafSyste
 """
 
 import numpy as np
-from numba import njit
 from pydrake.systems.framework import LeafSystem
 
 from ..control.robot_model import abstract_model_value
 from ..model.arm import NUM_JOINTS, RobotTerms
+from ..model.compiled import kernel, warm_up
 
 
-@njit(cache=True)
+@kernel
 def generalized_momentum(M: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     """p = M(q) qdot."""
     return M @ qdot
 
 
-@njit(cache=True)
+@kernel
 def momentum_rate_model(g: np.ndarray, CT_qdot: np.ndarray,
                         include_coriolis: bool = True) -> np.ndarray:
     """h = C^T qdot - g: the state-dependent part of pdot, so that pdot = tau + h + tau_ext
@@ -93,13 +93,13 @@ def torque_over_step(tau_prev: np.ndarray, tau: np.ndarray, sampling: str) -> np
                             sampling == "zoh")
 
 
-@njit(cache=True)
+@kernel
 def mean_step_torque(tau_prev, tau, zoh):
     """`torque_over_step` with zoh = (sampling == "zoh")."""
     return tau.copy() if zoh else 0.5 * (tau_prev + tau)
 
 
-@njit(cache=True)
+@kernel
 def external_torque_over_step(p_prev: np.ndarray, p: np.ndarray, h_prev: np.ndarray,
                               h: np.ndarray, tau_step: np.ndarray,
                               period: float) -> np.ndarray:
@@ -109,13 +109,13 @@ def external_torque_over_step(p_prev: np.ndarray, p: np.ndarray, h_prev: np.ndar
     return (p - p_prev) / period - tau_step - 0.5 * (h_prev + h)
 
 
-@njit(cache=True)
+@kernel
 def observer_step(r: np.ndarray, tau_ext_step: np.ndarray, pole: np.ndarray) -> np.ndarray:
     """r_k+1 = a r_k + (1 - a) tau_ext_hat_k with a = `pole` (from `filter_pole`)."""
     return pole * r + (1.0 - pole) * tau_ext_step
 
 
-@njit(cache=True)
+@kernel
 def wrench_from_joint_torque(J: np.ndarray, tau_ext: np.ndarray,
                              damping: float = 1e-3) -> np.ndarray:
     """W = pinv(J^T) tau_ext, damped: the TCP wrench [m; f] whose joint torque J^T W is
@@ -126,7 +126,7 @@ def wrench_from_joint_torque(J: np.ndarray, tau_ext: np.ndarray,
     return np.linalg.solve(J @ J.T + damping ** 2 * np.eye(6), J @ tau_ext)
 
 
-@njit(cache=True)
+@kernel
 def observer_update(M, qdot, Mdot, C_qdot, g, J, rotor_inertia, tau, memory, r, pole,
                     period, include_coriolis, zoh, wrench_damping):
     """One tick of the observer on arrays: p and h at the new sample (p = (M -
@@ -253,3 +253,19 @@ class MomentumObserverSystem(LeafSystem):
             discrete_state.set_value(self._r_index, r)
             discrete_state.set_value(self._wrench_index, wrench)
         discrete_state.set_value(self._memory_index, memory)
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    terms, qdot = sample.terms, sample.qdot
+    n = len(qdot)
+    observer_update(terms.M, qdot, terms.Mdot, terms.C_qdot, terms.g, terms.J, np.zeros(n),
+                    terms.g.copy(), np.r_[np.zeros(3 * n), 1.0], np.zeros(n),
+                    np.full(n, 0.9), 1e-3, True, True, 1e-3)
+    # The kernels observer_update calls, once from Python too (the tests call them so).
+    generalized_momentum(terms.M, qdot)
+    momentum_rate_model(terms.g, terms.CT_qdot, True)
+    external_torque_over_step(qdot, qdot, qdot, qdot, qdot, 1e-3)
+    observer_step(qdot, qdot, np.full(n, 0.9))
+    mean_step_torque(qdot, qdot, True)
+    wrench_from_joint_torque(terms.J, qdot, 1e-3)

@@ -15,11 +15,11 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from numba import njit
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from ..model.arm import NUM_JOINTS
+from ..model.arm import NUM_JOINTS, joint_limits
+from ..model.compiled import kernel, warm_up
 
 MAX_EPISODES = 1000  # beyond, a new episode extends the last one of its limit
 
@@ -63,7 +63,7 @@ class Violation:
                 for k, v in dc.asdict(self).items()}
 
 
-@njit(cache=True)
+@kernel
 def within_limits(state, torque, wrench, velocity, torque_limit, contact_force) -> bool:
     """The usual tick: every value finite and within its limit (a NaN fails every test)."""
     for i in range(NUM_JOINTS):
@@ -176,3 +176,11 @@ def add_safety_monitor(builder, safety, limits: dict, period: float, state, comm
     builder.Connect(commanded_torque, monitor.GetInputPort("commanded_torque"))
     builder.Connect(contact_wrench, monitor.GetInputPort("contact_wrench"))
     return monitor
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    q, qdot = sample.q, sample.qdot
+    limits = joint_limits(sample.dynamics.plant)
+    within_limits(np.r_[q, qdot], sample.terms.g.copy(), np.array([0.0] * 5 + [10.0]),
+                  limits["velocity"], limits["torque"], 100.0)
