@@ -23,6 +23,12 @@ Every controller's ports are in its class docstring; what they carry:
   (14) predicted for the commanded torque, and phi(p_TCP).
 - `external_task_force` (7): (F_Phi, F_x, F_v)^ext of eq. (12) from `measured_wrench`; it
   feeds the PI loop of eq. (20).
+
+Each controller is registered for its scenario entry (`@controller_for(schema.X)`) and knows
+how to build itself from it (`from_spec`) and, if it regulates the force, how its force loop
+is wired around it (`wire_force_loop`); the builder calls `make_controller` and those
+methods, so a new controller is its entry in the schema, its law and its class here
+(docs/architecture.md).
 """
 
 import dataclasses as dc
@@ -33,11 +39,33 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from ..model.arm import NUM_JOINTS, RobotTerms
 from ..model.motion import DesiredMotion
 from ..model.task_space import TaskSpace, task_forces_of_wrench
+from ..scenario import schema as sc
 from . import laws as law
+from .force_pi import ForcePIController
 from .laws import ImpedanceSettings
 from .robot_model import abstract_model_value
 
 DIAGNOSTICS = ("jbar_condition", "F_Phi_ctrl", "F_Phi_predicted", "phi")
+
+_SYSTEMS = {}  # scenario controller entry -> its TaskSpaceController
+
+
+def controller_for(tag: type):
+    """Registers the decorated TaskSpaceController as the system of the scenario's controller
+    entry `tag` (a dataclass of `schema.Controller`)."""
+
+    def register(cls):
+        _SYSTEMS[tag] = cls
+        return cls
+
+    return register
+
+
+def make_controller(spec, settings: ImpedanceSettings, period: float) -> "TaskSpaceController":
+    """The LeafSystem of the controller entry `spec` (one of schema.Controller)."""
+    if type(spec) not in _SYSTEMS:
+        raise TypeError(f"unsupported controller {type(spec).__name__}")
+    return _SYSTEMS[type(spec)].from_spec(spec, settings, period)
 
 
 class TaskSpaceController(LeafSystem):
@@ -47,6 +75,19 @@ class TaskSpaceController(LeafSystem):
     Subclasses implement `_control(context, discrete_state, terms, ts, desired, F_des,
     F_ext)` returning (tau, F_ctrl) and may declare more state (listed in `_own_state` when
     only the periodic ticks may advance it, not the initialization)."""
+
+    @classmethod
+    def from_spec(cls, spec, settings: ImpedanceSettings, period: float):
+        """The controller of the scenario entry `spec` (its fields, if any, as arguments)."""
+        return cls(settings, period, **{f.name: getattr(spec, f.name)
+                                        for f in dc.fields(spec)})
+
+    def wire_force_loop(self, builder, measured_force, desired_force):
+        """A force controller's (schema.FORCE_CONTROLLERS) loop: given the measured
+        constraint force F_Phi^ext and F^des (output ports), adds and connects what the loop
+        needs, and returns the input port that takes alpha of the activation blending (the
+        loop's conditional integration)."""
+        raise NotImplementedError(f"{type(self).__name__} does not regulate the force")
 
     def __init__(self, settings: ImpedanceSettings, period: float):
         super().__init__()
@@ -119,6 +160,7 @@ class TaskSpaceController(LeafSystem):
         raise NotImplementedError
 
 
+@controller_for(sc.CartesianImpedance)
 class CartesianImpedanceController(TaskSpaceController):
     """Gravity-compensated Cartesian impedance, seed eq. (3)-(4), stiff along the normal too:
     it closes contact by a set-point below the surface.
@@ -148,6 +190,7 @@ class CartesianImpedanceController(TaskSpaceController):
                                     self._settings, self._normal_stiffness)
 
 
+@controller_for(sc.GravityCompensation)
 class GravityCompensationController(TaskSpaceController):
     """tau = g(q): eq. (3) with no impedance force.
 
@@ -171,6 +214,7 @@ class GravityCompensationController(TaskSpaceController):
         return terms.g.copy(), np.zeros(NUM_JOINTS)
 
 
+@controller_for(sc.HybridForceImpedance)
 class HybridForceImpedanceController(TaskSpaceController):
     """The seed's hybrid force-impedance controller, eq. (15)-(19); the optional PI term (20)
     arrives on `force_feedback` from a `ForcePIController`.
@@ -193,11 +237,26 @@ class HybridForceImpedanceController(TaskSpaceController):
     """
 
     def __init__(self, settings, period, velocity_coupling: bool = True,
-                 external_force_coupling: bool = True):
+                 external_force_coupling: bool = True, force_pi: sc.ForcePI | None = None):
+        """`force_pi`: the gains of the PI loop (20) that `wire_force_loop` adds (None:
+        zero, off)."""
         super().__init__(settings, period)
         self._velocity_coupling = velocity_coupling
         self._external_force_coupling = external_force_coupling
+        self._force_pi = sc.ForcePI() if force_pi is None else force_pi
         self._feedback_port = self.DeclareVectorInputPort("force_feedback", 1)
+
+    def wire_force_loop(self, builder, measured_force, desired_force):
+        """The PI loop (20), `force_pi`: F_Phi^ext and F^des in, F_PI into `force_feedback`;
+        its integral takes the activation."""
+        g = self._force_pi
+        pi = builder.AddNamedSystem("force_pi", ForcePIController(
+            kp=g.kp, ki=g.ki, period=self._period, integral_limit=g.integral_limit,
+            contact_threshold=g.contact_threshold))
+        builder.Connect(measured_force, pi.GetInputPort("measured_force"))
+        builder.Connect(desired_force, pi.GetInputPort("desired_force"))
+        builder.Connect(pi.GetOutputPort("force_feedback"), self._feedback_port)
+        return pi.GetInputPort("activation")
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         F_pi = self._feedback_port.Eval(context)[0]
@@ -215,6 +274,7 @@ class ForceLoopGains:
     contact_threshold: float
 
 
+@controller_for(sc.Conventional)
 class ConventionalController(TaskSpaceController):
     """The baseline of the seed, eq. (3)-(6): Cartesian impedance with zero stiffness along
     the normal plus an explicit PID force loop on the measured normal force (the derivative
@@ -242,6 +302,18 @@ class ConventionalController(TaskSpaceController):
         - diagnostics
         - external_task_force
     """
+
+    @classmethod
+    def from_spec(cls, spec: sc.Conventional, settings, period):
+        return cls(settings, period, force_loop=ForceLoopGains(
+            kp=spec.kp, ki=spec.ki, kd=spec.kd, derivative_cutoff_hz=spec.derivative_cutoff_hz,
+            integral_limit=spec.integral_limit, contact_threshold=spec.contact_threshold),
+            normal_damping_stiffness=spec.normal_damping_stiffness)
+
+    def wire_force_loop(self, builder, measured_force, desired_force):
+        """The PID loop is inside the controller (it reads `measured_wrench`); its integral
+        takes the activation on `activation`."""
+        return self._activation_port
 
     def __init__(self, settings, period, force_loop: ForceLoopGains,
                  normal_damping_stiffness: float = 0.0):

@@ -7,7 +7,8 @@
     (robot_model evaluates the controllers' model once per tick: robot_terms and task_space
      feed every controller and the momentum observer)
     (FlexibleJoint: torque_limits -> torque_loop (3 kHz flexible joints) -> plant;
-     HybridForceImpedance: controller.external_task_force -> force_pi -> force_feedback;
+     a force controller's own loop, wired by its class: HybridForceImpedance's
+     controller.external_task_force -> force_pi -> force_feedback;
      a force controller with an approach: approach_controller and controller both feed
      activation_blender, whose blended torque goes to torque_limits;
      the imperfections of docs/realistic-robot.md, each only when set: command_delay before
@@ -30,10 +31,7 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, DiscreteTim
                                         LogVectorOutput, MatrixGain, Saturation)
 
 from ..control.activation import ActivationBlender, ActivationSettings
-from ..control.controllers import (CartesianImpedanceController, ConventionalController,
-                                   ForceLoopGains, GravityCompensationController,
-                                   HybridForceImpedanceController)
-from ..control.force_pi import ForcePIController
+from ..control.controllers import make_controller
 from ..control.laws import ImpedanceSettings, stiffness_matrix
 from ..control.robot_model import RobotModel
 from ..model.arm import ArmDynamics, NUM_JOINTS, joint_limits
@@ -81,27 +79,6 @@ def _impedance_settings(gains: sc.ImpedanceGains, nullspace_joint: int,
         damping_ratio=gains.damping_ratio, nullspace_joint=joint, q_v_des=float(q0[joint]),
         nullspace_stiffness=gains.nullspace_stiffness,
         nullspace_damping=gains.nullspace_damping)
-
-
-def _make_controller(c, scenario: sc.Scenario, settings: ImpedanceSettings):
-    """The LeafSystem of controller spec `c` (one of scenario.Controller)."""
-    common = dict(settings=settings, period=1.0 / scenario.controller_rate)
-    if isinstance(c, sc.GravityCompensation):
-        return GravityCompensationController(**common)
-    if isinstance(c, sc.CartesianImpedance):
-        return CartesianImpedanceController(normal_stiffness=c.normal_stiffness, **common)
-    if isinstance(c, sc.HybridForceImpedance):
-        return HybridForceImpedanceController(
-            velocity_coupling=c.velocity_coupling,
-            external_force_coupling=c.external_force_coupling, **common)
-    if isinstance(c, sc.Conventional):
-        return ConventionalController(
-            force_loop=ForceLoopGains(kp=c.kp, ki=c.ki, kd=c.kd,
-                                      derivative_cutoff_hz=c.derivative_cutoff_hz,
-                                      integral_limit=c.integral_limit,
-                                      contact_threshold=c.contact_threshold),
-            normal_damping_stiffness=c.normal_damping_stiffness, **common)
-    raise TypeError(f"unsupported controller {type(c).__name__}")
 
 
 @dc.dataclass
@@ -175,7 +152,7 @@ def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
     controllers = []
 
     def add_controller(name, spec):
-        system = builder.AddNamedSystem(name, _make_controller(spec, scenario, settings))
+        system = builder.AddNamedSystem(name, make_controller(spec, settings, period))
         for port in ("robot_terms", "task_space"):
             builder.Connect(sensing.robot_model.GetOutputPort(port), system.GetInputPort(port))
         builder.Connect(sources.motion, system.GetInputPort("desired_motion"))
@@ -194,18 +171,10 @@ def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
     measured_force = builder.AddNamedSystem("constraint_force_selector", MatrixGain(select))
     builder.Connect(controller.GetOutputPort("external_task_force"),
                     measured_force.get_input_port())
-    if isinstance(c, sc.HybridForceImpedance):
-        pi = builder.AddNamedSystem("force_pi", ForcePIController(
-            kp=c.force_pi.kp, ki=c.force_pi.ki, period=period,
-            integral_limit=c.force_pi.integral_limit,
-            contact_threshold=c.force_pi.contact_threshold))
-        builder.Connect(measured_force.get_output_port(), pi.GetInputPort("measured_force"))
-        builder.Connect(sources.force, pi.GetInputPort("desired_force"))
-        builder.Connect(pi.GetOutputPort("force_feedback"),
-                        controller.GetInputPort("force_feedback"))
-        integrator = pi.GetInputPort("activation")  # the force loop's conditional integration
-    else:
-        integrator = controller.GetInputPort("activation")
+    # The controller's own force loop (the hybrid's PI of eq. (20)); its integral takes the
+    # activation (conditional integration).
+    integrator = controller.wire_force_loop(builder, measured_force.get_output_port(),
+                                            sources.force)
     if scenario.approach is None:
         activation = builder.AddNamedSystem("full_activation",
                                             ConstantVectorSource([1.0])).get_output_port()
