@@ -9,6 +9,7 @@ from hfic_drake.scenario.resources import diagrams_dir
 
 FLAT = str(diagrams_dir() / "approach_flat.yaml")
 CYLINDER = str(diagrams_dir() / "press_cylinder.yaml")
+SPHERE = str(diagrams_dir() / "sphere_dome.yaml")
 _ALIAS_BOMB = "\n".join(
     ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
     + [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, 6)])
@@ -41,7 +42,7 @@ BAD_INPUTS = {
     # Scenario fields, keys and tags.
     "unknown_key": (_text("impedance: {stifness: 3}"), "impedance.stifness"),
     "wrong_type": (_text("duration: three seconds"), "'duration' must be a number"),
-    "unknown_tag": (_text("surface: !Sphere {}"), "'surface' has the unknown tag !Sphere"),
+    "unknown_tag": (_text("surface: !Torus {}"), "'surface' has the unknown tag !Torus"),
     "missing_tag": (_text("path: {uv: [0.0, 0.0]}"), "'path' needs a tag"),
     "int_field_given_float": (_text("sensing: {seed: 3.5}"), "'sensing.seed'"),
     "bool_field_given_string": (_text("stop_on_singularity: maybe"),
@@ -120,6 +121,12 @@ BAD_INPUTS = {
                                "'path' leaves the surface"),
     "hold_past_cylinder_end": (_text("path: !Hold {uv: [0.35, 0.0]}", scenario=CYLINDER),
                                "'path' leaves the surface"),
+    "sphere_below_its_equator": (_text("surface: !Sphere {}\npath: !Hold {uv: [0.0, -0.1]}",
+                                       scenario=SPHERE),
+                                 "'path' leaves the surface: at t = 0.000 s"),
+    "sphere_path_into_its_pole_cone": (
+        _text("path: !Circle {center_uv: [-1.5708, 1.3], radius: 0.25}", scenario=SPHERE),
+        "(the pole cone"),
     "unreachable_table": (_text("surface: !Plane {X_WS: {translation: [1.5, 0.0, 0.25]}}"),
                           "'path' at t = "),
     "too_few_revolutions": (_text("path: !Circle {peak_speed: 5.0, revolutions: 0.1}"),

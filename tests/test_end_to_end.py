@@ -60,3 +60,23 @@ def test_end_to_end_with_the_observer_and_flexible_joints():
           f"max {e['force_max_error_N']:.4f} N; observer RMS error {observer_error:.4f} N")
     assert np.all(r.activation[phase_mask(r)] == 1.0)
     assert e["force_rms_error_N"] < 0.1 * 10.0
+
+
+def test_the_dome_keeps_contact_at_the_desired_force():
+    """diagrams/sphere_dome.yaml from the surface (no approach): the circle on the sphere
+    (45 to 73 deg up its side, 0.2 m/s) under the hybrid controller at 10 N."""
+    scenario = load_scenario(diagrams_dir() / "sphere_dome.yaml",
+                             "approach: null\nduration: 1.9")
+    r = simulate(scenario, progress=False)
+    moving = phase_mask(r)
+    e = force_errors(r)
+    elevation = r.surface_uv[moving, 1]  # of the TCP, on the sphere
+    speed = np.linalg.norm(r.V_tcp[moving, 3:], axis=1).max()
+    print(f"dome: force RMS error {e['force_rms_error_N']:.4f} N, force in "
+          f"[{r.normal_force[moving].min():.3f}, {r.normal_force[moving].max():.3f}] N, "
+          f"peak TCP speed {speed:.3f} m/s, elevation [{elevation.min():.3f}, "
+          f"{elevation.max():.3f}] rad, path end {r.path_end_time:.2f} s")
+    assert r.t[-1] > r.path_end_time and speed > 0.15  # the whole circle, at speed
+    assert 0.75 < elevation.min() and elevation.max() < 1.31  # up the dome's side
+    assert r.normal_force[moving].min() > 8.0 and r.normal_force[moving].max() < 12.0
+    assert e["force_rms_error_N"] < 0.05 * 10.0

@@ -42,7 +42,7 @@ MALFORMED = {
     "unknown_nested_key.yaml": ("controller: !HybridForceImpedance\n  force_pi: {k_p: 3}\n",
                                 "controller.force_pi.k_p"),
     "wrong_type.yaml": ("duration: three seconds\n", "'duration' must be a number"),
-    "bad_tag.yaml": ("surface: !Sphere {}\n", "unknown tag !Sphere"),
+    "bad_tag.yaml": ("surface: !Torus {}\n", "unknown tag !Torus"),
     "out_of_range.yaml": ("controller: !Conventional\n  kp: -1.0\n", "'controller.kp'"),
     "bad_list.yaml": ("robot:\n  arm: !Panda {q0_deg: [0, 1, 2]}\n", "robot.arm.q0_deg"),
     "plant_key.yaml": ("plant_config:\n  time_stepp: 0.001\n", "plant_config.time_stepp"),

@@ -39,6 +39,7 @@ variants:
     controller: !GravityCompensation {}
     path: !Hold {uv: [0.0, 0.0]}
   hybrid_without_approach: |
+    surface: !Sphere {}
     approach: null
-    path: !Hold {uv: [0.0, 0.0]}
+    path: !Hold {uv: [-1.5708, 1.1]}
     desired_force: !ConstantForce {value: 10.0}
