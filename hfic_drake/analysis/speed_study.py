@@ -85,6 +85,15 @@ class SpeedCurve:
                 "kept_up_to": plain(self.kept_up_to())}
 
 
+def onset_text(o: Onset | None, scale_digits: int = 2) -> str:
+    """An onset in words: its speed scale (to `scale_digits` decimals) and the run's peak
+    speeds (REPRODUCTION.md's tables and `hfic speed-limit` print it so)."""
+    if o is None:
+        return "none on the grid"
+    return (f"scale {o.speed_scale:.{scale_digits}f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} "
+            f"rad/s, TCP {o.tcp_speed_m_s:.3f} m/s, {o.tcp_angular_speed_rad_s:.2f} rad/s")
+
+
 def curves_from_dict(data: dict) -> dict[str, SpeedCurve]:
     """The curves of a `curves_as_dict` object (e.g. a stored `--json`), to plot them again."""
     return {n: SpeedCurve(n, c["scales"], c["metrics"]) for n, c in data["curves"].items()}
@@ -133,12 +142,10 @@ def curves_as_dict(curves: dict[str, SpeedCurve], faster: str = "hybrid",
 def format_speed_curves(curves: dict[str, SpeedCurve]) -> str:
     """Both onsets per variant, then the curves (one row per run)."""
 
-    def onset(o: Onset | None) -> str:
-        if o is None:
-            return "none on the grid"
-        return (f"scale {o.speed_scale:.3f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} rad/s, "
-                f"v {o.tcp_speed_m_s:.3f} m/s, omega {o.tcp_angular_speed_rad_s:.2f} rad/s"
-                + ("" if o.what in ("contact loss", "contact kept") else f" ({o.what})"))
+    def onset(o: Onset | None) -> str:  # (with the limits an envelope onset left)
+        return onset_text(o, 3) + ("" if o is None or o.what in ("contact loss",
+                                                                 "contact kept")
+                                   else f" ({o.what})")
 
     lines = []
     for name, c in curves.items():

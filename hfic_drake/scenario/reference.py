@@ -7,6 +7,7 @@ when a field has no declared meaning (`undocumented`).
 """
 
 import dataclasses as dc
+import math
 import types
 import typing
 
@@ -135,9 +136,10 @@ def _allowed(m) -> str:
     parts = []
     if m.get("range"):
         low, high = m["range"]
-        parts.append(f"{'(' if m['low_open'] else '['}{low:g}, {high:g}]".replace("'", "")
+        close = ")" if high == math.inf else "]"  # (a value must be finite)
+        parts.append(f"{'(' if m['low_open'] else '['}{low:g}, {high:g}{close}".replace("'", "")
                      if not isinstance(low, str) and not isinstance(high, str) else
-                     f"{'(' if m['low_open'] else '['}{low}, {high}]")
+                     f"{'(' if m['low_open'] else '['}{low}, {high}{close}")
     if m.get("choices"):
         parts.append(", ".join(f"'{c}'" for c in m["choices"]))
     if m.get("note"):

@@ -52,7 +52,8 @@ def range_error(field: str, value, low: float, high: float, low_open: bool = Fal
     if ok:
         return None
     bracket = "(" if low_open else "["
-    return f"'{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}]"
+    close = ")" if high == math.inf else "]"  # (a value must be finite)
+    return f"'{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}{close}"
 
 
 def _require(source: str, field: str, value: float, low: float, high: float,
@@ -620,30 +621,40 @@ class FlexibleJointParameters:
     where it comes from; the shaped motor inertia B_theta / B is `robot.motor_inertia_scale`,
     one value for both torque loops)."""
 
-    # (Checked by `check`, which the torque loop's builder also runs: the notes say what.)
+    # (Checked by `check`, which the torque loop's builder also runs: the declared ranges
+    # and the lengths.)
     gear_ratio: list[float] = param(factory=lambda: [160.0] * NUM_JOINTS,
-                                    note="7 values > 0", meaning="N, motor to link")
+                                    range=(0.0, math.inf), low_open=True, note="7 values",
+                                    meaning="N, motor to link")
     rotor_inertia: list[float] = param(
         factory=lambda: [1.7e-4, 1.7e-4, 1.2e-4, 1.2e-4, 1.2e-4, 7.2e-5, 7.2e-5],
-        unit="kg m^2", note="7 values > 0", meaning="J_m, motor side")
+        unit="kg m^2", range=(0.0, math.inf), low_open=True, note="7 values",
+        meaning="J_m, motor side")
     stiffness: list[float] = param(
         factory=lambda: [1.0e4, 1.0e4, 6.0e3, 6.0e3, 6.0e3, 2.0e3, 2.0e3], unit="Nm/rad",
-        note="7 values > 0", meaning="K, of the joint (gear and torque sensor)")
+        range=(0.0, math.inf), low_open=True, note="7 values",
+        meaning="K, of the joint (gear and torque sensor)")
     damping: list[float] = param(factory=lambda: [10.0, 10.0, 5.0, 5.0, 1.0, 0.5, 0.1],
-                                 unit="Nm s/rad", note="7 values >= 0",
+                                 unit="Nm s/rad", range=(0.0, math.inf), note="7 values",
                                  meaning="D, of the joint")
     motor_friction: list[float] = param(factory=lambda: [0.5] * NUM_JOINTS, unit="Nm s/rad",
-                                        note="7 values >= 0", meaning="F, viscous, motor side")
-    friction_compensation: float = param(0.0, note="in [0, 1]",
+                                        range=(0.0, math.inf), note="7 values",
+                                        meaning="F, viscous, motor side")
+    friction_compensation: float = param(0.0, range=(0.0, 1.0),
                                          meaning="c: the share of F the controller cancels")
-    torque_damping_ratio: float = param(0.7, note=">= 0", meaning="of the torque loop "
-                                        "against a blocked link")
+    torque_damping_ratio: float = param(0.7, range=(0.0, math.inf), meaning="of the torque "
+                                        "loop against a blocked link")
     torque_limit: list[float] | None = param(
         factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0], unit="Nm",
-        note="7 values > 0, or null", meaning="limit of the command u; null: none")
+        range=(0.0, math.inf), low_open=True, note="7 values, or null",
+        meaning="limit of the command u; null: none")
     motor_torque_limit: list[float] | None = param(
         factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0], unit="Nm",
-        note="7 values > 0, or null", meaning="limit of the motor torque tau_m; null: none")
+        range=(0.0, math.inf), low_open=True, note="7 values, or null",
+        meaning="limit of the motor torque tau_m; null: none")
+
+    _VECTORS = ("gear_ratio", "rotor_inertia", "stiffness", "damping", "motor_friction",
+                "torque_limit", "motor_torque_limit")
 
     def __post_init__(self):
         self.check()
@@ -657,21 +668,16 @@ class FlexibleJointParameters:
         return v
 
     def check(self) -> None:
-        """Raises ValueError on a malformed field (also run by the torque loop's builder, since
-        yaml_load_typed sets fields after construction)."""
-        for name in ("gear_ratio", "rotor_inertia", "stiffness"):
-            if np.any(self.vector(name) <= 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
-        for name in ("damping", "motor_friction"):
-            if np.any(self.vector(name) < 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be non-negative")
-        for name in ("torque_limit", "motor_torque_limit"):
-            if getattr(self, name) is not None and np.any(self.vector(name) <= 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
-        if not 0.0 <= self.friction_compensation <= 1.0:
-            raise ValueError("FlexibleJointParameters.friction_compensation must be in [0, 1]")
-        if self.torque_damping_ratio < 0.0:
-            raise ValueError("FlexibleJointParameters.torque_damping_ratio must be >= 0")
+        """Raises ValueError on a malformed field, a list of the wrong length or a value out
+        of its declared range (also run by the torque loop's builder, since yaml_load_typed
+        sets fields after construction)."""
+        for name in self._VECTORS:
+            if getattr(self, name) is not None:
+                self.vector(name)
+        try:
+            check_declared(self, "FlexibleJointParameters", "")
+        except ScenarioError as e:
+            raise ValueError(str(e)) from None
 
     def validate(self, source: str, where: str) -> None:
         try:

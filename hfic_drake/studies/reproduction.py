@@ -35,7 +35,7 @@ from matplotlib.patches import Patch
 from ..analysis.figures import plt, scenario_figure
 from ..analysis.report import format_comparison, save_speed_curves
 from ..analysis.speed_study import (Onset, SpeedCurve, SpeedRatio, curves_from_dict,
-                                    format_speed_curves, speed_ratio)
+                                    format_speed_curves, onset_text, speed_ratio)
 from ..runs.compare import compare, metrics_of_text, speed_curves, variant_scenario
 from ..runs.executor import dask_client, gather
 from ..scenario.loader import apply_scenario_text, dump_scenario
@@ -549,13 +549,6 @@ def _baseline_reason(table, hybrid: str = "hybrid") -> str:
                f"limit)" if outside else ""))
 
 
-def _onset_text(o) -> str:
-    if o is None:
-        return "none on the grid"
-    return (f"scale {o.speed_scale:.2f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} rad/s, TCP "
-            f"{o.tcp_speed_m_s:.3f} m/s, {o.tcp_angular_speed_rad_s:.2f} rad/s")
-
-
 def fig8_criteria(alias: str) -> list[str]:
     """The seed's Fig. 8 numbers as criteria over the speed curves `alias`: the conventional
     contact-loss onset near 0.8 rad/s, none for the hybrid controller, which keeps contact up
@@ -571,10 +564,10 @@ def fig8_criteria(alias: str) -> list[str]:
 def fig8_measured(speed) -> str:
     cs, hs = speed.curves.conventional, speed.curves.hybrid
     ratio = getattr(speed, "ratio", None)
-    return (f"speed curves: conventional contact-loss onset {_onset_text(cs.loss_onset)}, "
-            f"actuator-limit onset {_onset_text(cs.actuator_onset)}; hybrid contact-loss "
-            f"onset {_onset_text(hs.loss_onset)}, contact kept up to "
-            f"{_onset_text(hs.kept_up_to)}; joint-speed ratio: "
+    return (f"speed curves: conventional contact-loss onset {onset_text(cs.loss_onset)}, "
+            f"actuator-limit onset {onset_text(cs.actuator_onset)}; hybrid contact-loss "
+            f"onset {onset_text(hs.loss_onset)}, contact kept up to "
+            f"{onset_text(hs.kept_up_to)}; joint-speed ratio: "
             + (ratio.text if ratio else "n/a"))
 
 
@@ -584,7 +577,7 @@ def fig8_reason(speed) -> str:
         f"loses contact first at ||qdot|| {cs.loss_onset.joint_speed_norm_rad_s:.2f} rad/s"
         if cs.loss_onset else
         "never loses contact inside the robot's envelope on the grid (its actuator-limit "
-        "onset: " + _onset_text(cs.actuator_onset) + ")")
+        "onset: " + onset_text(cs.actuator_onset) + ")")
         + f", against the seed's {SEED_LOSS_ONSET} rad/s")
 
 
@@ -956,8 +949,8 @@ def _sensitivity_section(tables: dict, results: Path) -> list[str]:
         # Lost already at the grid's slowest scale: the onset may lie below it.
         first = curve.loss_onset is not None and curve.kept_up_to is None
         rows.append(f"| {name} | {'at or below ' if first else ''}"
-                    f"{_onset_text(curve.loss_onset)} | "
-                    f"{_onset_text(curve.actuator_onset)} | {_onset_text(curve.kept_up_to)} |")
+                    f"{onset_text(curve.loss_onset)} | "
+                    f"{onset_text(curve.actuator_onset)} | {onset_text(curve.kept_up_to)} |")
     both = like_for_like(results)
     scales = ",".join(f"{x:g}" for x in SENSITIVITY_SCALES)
     hybrid_scales = ",".join(f"{x:g}" for x in SENSITIVITY_HYBRID_SCALES)
