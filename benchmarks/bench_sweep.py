@@ -16,7 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from hfic_drake.runs.executor import dask_client, scenario_from_text
+from hfic_drake.runs.executor import dask_client
+from hfic_drake.scenario.loader import scenario_from_text
 from hfic_drake.runs.sweep import SweepResult, load_sweep, run_sweep
 from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.station.builder import build_diagram
@@ -24,7 +25,7 @@ from hfic_drake.station.builder import build_diagram
 
 def warm_up(scenario_yaml: str) -> None:
     """On each worker: import pydrake and the package, build one diagram."""
-    build_diagram(scenario_from_text(scenario_yaml))
+    build_diagram(scenario_from_text(scenario_yaml, dumped=True))
 
 
 def timed_sweep(sweep, workers: int, folder: Path) -> tuple[float, float]:

@@ -483,9 +483,9 @@ def _controller_label(scenario) -> str:
 def _log_path(args, scenario_yaml: str, variant: str = "") -> Path:
     """OUT/<scenario file>_<label>_<hash>.npz: the label is the variant, or else the
     scenario's controller; the hash is of the effective scenario."""
-    from .runs.executor import scenario_from_text
+    from .scenario.loader import scenario_from_text
 
-    label = variant or _controller_label(scenario_from_text(scenario_yaml))
+    label = variant or _controller_label(scenario_from_text(scenario_yaml, dumped=True))
     stem = Path(args.scenario).stem
     return Path(args.out) / f"{stem}_{label}_{scenario_hash(scenario_yaml)}.npz"
 

@@ -17,9 +17,9 @@ import pytest
 from hfic_drake.analysis.metrics import comparison_metrics
 from hfic_drake.cli import main
 from hfic_drake.runs.compare import compare, speed_curves, variant_scenario
-from hfic_drake.runs.executor import SINGLE_THREADED, dask_client, scenario_from_text
+from hfic_drake.runs.executor import SINGLE_THREADED, dask_client
 from hfic_drake.runs.sweep import SweepResult, load_sweep, metric_names, run_sweep
-from hfic_drake.scenario.loader import dump_scenario
+from hfic_drake.scenario.loader import dump_scenario, scenario_from_text
 from hfic_drake.scenario.overrides import with_overrides
 from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.scenario.schema import ScenarioError
@@ -87,7 +87,7 @@ def test_dumped_scenarios_read_back_equal(path):
     scenario = load_scenario(path)
     for name in scenario.variants:
         text = dump_scenario(variant_scenario(scenario, name))
-        back = scenario_from_text(text)
+        back = scenario_from_text(text, dumped=True)
         assert dump_scenario(back) == text
         assert (back.approach is None) == (scenario.approach is None)
 

@@ -11,13 +11,13 @@ from pathlib import Path
 
 from ..analysis.metrics import comparison_metrics
 from ..analysis.speed_study import SpeedCurve
-from ..scenario.loader import apply_scenario_text, dump_scenario
+from ..scenario.loader import apply_scenario_text, dump_scenario, scenario_from_text
 from ..scenario.overrides import with_overrides
 from ..scenario.schema import Scenario, ScenarioError, path_start_time
 from ..station.results import SimulationResult
 from ..station.simulation import Interrupted, simulate
 from ..systems import visualization
-from .executor import gather, scenario_from_text, simulate_text, total_threads
+from .executor import gather, simulate_text, total_threads
 
 
 def variant_scenario(scenario: Scenario, name: str, overrides: dict | None = None,
@@ -104,8 +104,8 @@ def speed_curves(scenario: Scenario, names: list[str], scales: list[float],
         metrics = []
         for (n, scale), text in zip(probes, texts):
             try:
-                metrics.append(comparison_metrics(simulate(scenario_from_text(text),
-                                                           progress=progress)))
+                metrics.append(comparison_metrics(simulate(
+                    scenario_from_text(text, dumped=True), progress=progress)))
             except Interrupted as e:
                 raise _in_run(e, n, f"variant '{n}' at speed_scale {scale:.4f}") from None
     else:

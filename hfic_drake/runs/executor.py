@@ -70,28 +70,14 @@ def total_threads(client) -> int:
     return max(1, sum(client.nthreads().values()))
 
 
-def scenario_from_text(scenario_yaml: str):
-    """The scenario of a task's text (written by `scenario.dump_scenario`), validated.
-
-    Read by yaml_load_typed itself: the dump leaves out the tag of a union's first member,
-    which only the typed reader resolves."""
-    from pydrake.common.yaml import yaml_load_typed
-
-    from ..scenario.schema import Scenario
-
-    from ..scenario.loader import validate_scenario
-
-    scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml, defaults=Scenario(),
-                               retain_map_defaults=False)
-    validate_scenario(scenario, "task scenario")
-    return scenario
-
-
 def simulate_text(scenario_yaml: str):
     """Task: builds and runs the scenario; returns its SimulationResult (numpy logs)."""
     from ..station.simulation import simulate
 
-    return simulate(scenario_from_text(scenario_yaml), progress=False)
+    from ..scenario.loader import scenario_from_text
+
+    return simulate(scenario_from_text(scenario_yaml, "task scenario", dumped=True),
+                    progress=False)
 
 
 class TasksInterrupted(Exception):

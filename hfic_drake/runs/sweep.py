@@ -16,20 +16,16 @@ import itertools
 import json
 import math
 import os
-import re
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_load_typed
 
-from ..scenario.loader import check_yaml_node, dump_scenario, yaml_problem
+from ..scenario.loader import dump_scenario, load_yaml, read_scenario_file, scenario_from_text
 from ..scenario.schema import ScenarioError
 from ..station.preflight import load_scenario
 from .compare import variant_scenario
-from .executor import scenario_from_text
 
 @dc.dataclass
 class Range:
@@ -103,30 +99,8 @@ def metric_names() -> list[str]:
     return list(COMPARISON_KEYS)
 
 
-class _Loader(yaml.SafeLoader):
-    """YAML 1.2 numbers, as Drake's reader takes them: 1e4 is a float, not a string."""
-
-
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float",
-                              re.compile(r"^[-+]?[0-9][0-9_]*(\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-                              list("-+0123456789"))
-
-
 def _read_spec(path: Path) -> SweepSpec:
-    source = str(path)
-    if not path.is_file():
-        raise ScenarioError(f"{source}: no such sweep file")
-    text = path.read_text()
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{source}: not valid YAML: {yaml_problem(e)}") from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a sweep file is a mapping of SweepSpec fields: "
-                            + ", ".join(f.name for f in dc.fields(SweepSpec)))
-    check_yaml_node(data, SweepSpec, "", source)
-    return yaml_load_typed(schema=SweepSpec, data=text, allow_schema_with_no_yaml=True,
-                           retain_map_defaults=False)
+    return load_yaml(read_scenario_file(path, "sweep file"), str(path), SweepSpec)
 
 
 def draw_samples(spec: SweepSpec, source: str) -> list[dict]:
@@ -279,7 +253,7 @@ def run_point(scenario_yaml: str, run_timeout: float | None = None) -> dict:
 
     start = time.perf_counter()
     try:
-        scenario = scenario_from_text(scenario_yaml)
+        scenario = scenario_from_text(scenario_yaml, "task scenario", dumped=True)
         result = run_station(build_diagram(scenario), scenario.duration, progress=False,
                              before_run=_deadline_hook(run_timeout))
     except RunTimeout as e:

@@ -137,8 +137,10 @@ def _check_transform(node, where: str, source: str) -> None:
                                 "translation, rotation")
 
 
-def check_yaml_node(node, schema, where: str, source: str) -> None:
-    """Raises ScenarioError when `node` (plain YAML data) does not fit `schema`."""
+def check_yaml_node(node, schema, where: str, source: str, dumped: bool = False) -> None:
+    """Raises ScenarioError when `node` (plain YAML data) does not fit `schema`. `dumped`: a
+    union's mapping without a tag is its first member, as yaml_dump_typed writes it (a user
+    must write the tag)."""
     origin = typing.get_origin(schema)
     args = typing.get_args(schema)
     if origin in (typing.Union, types.UnionType):
@@ -157,19 +159,19 @@ def check_yaml_node(node, schema, where: str, source: str) -> None:
                     raise ScenarioError(
                         f"{source}: '{where}' !{node.tag} needs a mapping of its fields, e.g. "
                         f"!{node.tag} {{}}; got {_short(node.value)}")
-                check_yaml_node(node.value, match[0], where, source)
+                check_yaml_node(node.value, match[0], where, source, dumped)
                 return
             if node is None:
                 raise ScenarioError(
                     f"{source}: '{where}' must not be null; write one of "
                     + ", ".join(f"!{c.__name__} {{...}}" for c in classes))
-            if len(classes) > 1 and node is not None:
+            if len(classes) > 1 and node is not None and not dumped:
                 raise ScenarioError(
                     f"{source}: '{where}' needs a tag to choose its kind, one of "
                     + ", ".join(f"!{c.__name__}" for c in classes))
-            check_yaml_node(node, classes[0], where, source)
+            check_yaml_node(node, classes[0], where, source, dumped)
             return
-        check_yaml_node(node, options[0], where, source)
+        check_yaml_node(node, options[0], where, source, dumped)
         return
     if schema is Transform:
         _check_transform(node, where, source)
@@ -196,20 +198,20 @@ def check_yaml_node(node, schema, where: str, source: str) -> None:
                 raise ScenarioError(
                     f"{source}: unknown key '{path}'; {schema.__name__} takes: "
                     + ", ".join(fields))
-            check_yaml_node(value, fields[key], path, source)
+            check_yaml_node(value, fields[key], path, source, dumped)
         return
     if origin is dict:
         if not isinstance(node, dict):
             raise ScenarioError(f"{source}: '{where}' must be a mapping, got {_short(node)}")
         for key, item in node.items():
-            check_yaml_node(key, args[0], f"{where} key", source)
-            check_yaml_node(item, args[1], f"{where}.{key}", source)
+            check_yaml_node(key, args[0], f"{where} key", source, dumped)
+            check_yaml_node(item, args[1], f"{where}.{key}", source, dumped)
         return
     if origin is list:
         if not isinstance(node, list):
             raise ScenarioError(f"{source}: '{where}' must be a list, got {_short(node)}")
         for i, item in enumerate(node):
-            check_yaml_node(item, args[0], f"{where}[{i}]", source)
+            check_yaml_node(item, args[0], f"{where}[{i}]", source, dumped)
         return
     if schema is bool:
         if not isinstance(node, bool):
@@ -259,13 +261,21 @@ def yaml_problem(e: yaml.YAMLError) -> str:
     return " ".join((f"{problem}{where}" + (f" ({context})" if context else "")).split())
 
 
-def _parse_text(text: str, source: str, defaults: Scenario, empty_ok: bool = True) -> Scenario:
+def load_yaml(text: str, source: str, schema, defaults=None, empty=None,
+              dumped: bool = False):
+    """The one reader of the package's YAML files (scenarios, scenario texts, sweep files):
+    `text` checked (size, NUL bytes, syntax, duplicate keys, nesting, node count) and walked
+    against the dataclass `schema` (`check_yaml_node`), then read by Drake's
+    `yaml_load_typed` on top of `defaults` (a mapping's entries replace the defaults' instead
+    of adding to them). An empty text gives `defaults`, or the ScenarioError `empty` if given;
+    `dumped`: the text is `dump_scenario`'s (see `check_yaml_node`). Raises ScenarioError
+    naming `source`."""
     size = len(text.encode("utf-8", "surrogatepass"))
     if size > MAX_TEXT_BYTES:
         raise ScenarioError(f"{source}: {size} bytes of YAML; at most {MAX_TEXT_BYTES} are "
                             "allowed")
     if "\x00" in text:
-        raise ScenarioError(f"{source}: contains NUL bytes; a scenario is YAML text")
+        raise ScenarioError(f"{source}: contains NUL bytes; the file must be YAML text")
     try:
         data = yaml.load(text, Loader=TaggedLoader)
     except _DuplicateKey as e:
@@ -275,30 +285,42 @@ def _parse_text(text: str, source: str, defaults: Scenario, empty_ok: bool = Tru
     except RecursionError:
         raise ScenarioError(f"{source}: the YAML is nested too deeply") from None
     if data is None:
-        if not empty_ok:
-            raise ScenarioError(f"{source}: the file is empty (no scenario fields); write {{}} "
-                                "to run the defaults")
-        return defaults
+        if empty is not None:
+            raise empty
+        return schema() if defaults is None else defaults
     if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a scenario must be a mapping of Scenario fields, got "
-                            f"{type(data).__name__}")
+        raise ScenarioError(f"{source}: a {schema.__name__} must be a mapping of its fields, "
+                            f"got {type(data).__name__}")
     if _count_nodes(data, MAX_NODES) > MAX_NODES:
         raise ScenarioError(f"{source}: more than {MAX_NODES} YAML nodes (aliases counted at "
-                            "each use); that is not a scenario")
-    check_yaml_node(data, Scenario, "", source)
+                            f"each use); that is not a {schema.__name__}")
+    check_yaml_node(data, schema, "", source, dumped)
     try:
-        # A file's `variants` replace the defaults instead of adding to them.
-        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults,
+        return yaml_load_typed(schema=schema, data=text,
+                               **({} if defaults is None else {"defaults": defaults}),
                                allow_schema_with_no_yaml=True, retain_map_defaults=False)
     except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as e:
         raise ScenarioError(f"{source}: {e}") from None
 
 
+def scenario_from_text(text: str, source: str = "scenario text",
+                       defaults: Scenario | None = None, *, empty_ok: bool = True,
+                       dumped: bool = False) -> Scenario:
+    """The one way from YAML text to a checked Scenario: `text` applied on top of (a copy of)
+    `defaults` (the schema's defaults if None) by `load_yaml`, then `validate_scenario`.
+    `dumped`: `text` is `dump_scenario`'s (a sweep's or a worker's task)."""
+    empty = None if empty_ok else ScenarioError(
+        f"{source}: the file is empty (no scenario fields); write {{}} to run the defaults")
+    scenario = load_yaml(text, source, Scenario,
+                         Scenario() if defaults is None else copy.deepcopy(defaults), empty,
+                         dumped)
+    validate_scenario(scenario, source)
+    return scenario
+
+
 def apply_scenario_text(scenario: Scenario, text: str, source: str) -> Scenario:
     """A copy of `scenario` with the YAML `text` applied on top, checked."""
-    result = _parse_text(text, source, copy.deepcopy(scenario))
-    validate_scenario(result, source)
-    return result
+    return scenario_from_text(text, source, scenario)
 
 
 def dump_scenario(s: Scenario) -> str:
@@ -311,15 +333,16 @@ def dump_scenario(s: Scenario) -> str:
     return text + "".join(f"{name}: null\n" for name in nulls)
 
 
-def read_scenario_file(path: Path) -> str:
-    """The text of a scenario file, or a ScenarioError saying why it is not one."""
+def read_scenario_file(path: Path, what: str = "scenario file") -> str:
+    """The text of a scenario file (or of a sweep file, `what`), or a ScenarioError saying
+    why it is not one."""
     if path.is_dir():
-        raise ScenarioError(f"{path}: is a folder, not a scenario file")
+        raise ScenarioError(f"{path}: is a folder, not a {what}")
     if not path.is_file():
-        raise ScenarioError(f"{path}: no such scenario file")
+        raise ScenarioError(f"{path}: no such {what}")
     size = path.stat().st_size
     if size > MAX_TEXT_BYTES:
-        raise ScenarioError(f"{path}: {size} bytes; a scenario file may have at most "
+        raise ScenarioError(f"{path}: {size} bytes; a {what} may have at most "
                             f"{MAX_TEXT_BYTES}")
     try:
         text = path.read_bytes().decode("utf-8")
@@ -348,11 +371,9 @@ def read_scenario(path: str | Path | None = None, scenario_text: str = "") -> Sc
     source = scenario_source(path, scenario_text)
     if path is not None:
         path = Path(path)
-        scenario = _parse_text(read_scenario_file(path), str(path), scenario, empty_ok=False)
-        validate_scenario(scenario, str(path))
+        scenario = scenario_from_text(read_scenario_file(path), str(path), empty_ok=False)
     if scenario_text:
-        scenario = _parse_text(scenario_text, "--scenario-text", scenario)
-        validate_scenario(scenario, "--scenario-text")
+        scenario = scenario_from_text(scenario_text, "--scenario-text", scenario)
     if path is None and not scenario_text:
         validate_scenario(scenario, source)
     for name in scenario.variants:

@@ -2,10 +2,12 @@
 
 `validate_scenario` checks what a scenario says on its own (ranges, lengths, choices); this
 module checks what needs the models: the URLs resolve and parse, the arm has its 7 joints,
-q0 is within the joint limits, the surface tag matches the surface model's geometry, a plane
-faces up, the path stays where its geometry allows (inside the table's top, between the
-cylinder's ends, on the sphere's upper half: `SurfaceGeometry.path_exits`), and the null-space joint keeps J_bar (9) regular at q0. Every failure is a
-ScenarioError naming the source, the field and what is allowed.
+q0 is within the joint limits, the surface tag matches the surface model's geometry, the
+surface's pose suits the arm (a plane faces up: `SurfaceGeometry.pose_problem`), the path
+stays where its geometry allows (inside the table's top, between the cylinder's ends, on the
+sphere's upper half: `SurfaceGeometry.path_exits`), and the null-space joint keeps J_bar (9)
+regular at q0. Every failure is a ScenarioError naming the source, the field and what is
+allowed.
 
 The parsed models are cached per URL: a compare or a fuzz test checks many variants.
 """
