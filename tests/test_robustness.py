@@ -194,3 +194,13 @@ def test_a_stored_run_is_not_run_again_and_a_missing_one_is_reported(tmp_path, m
     with pytest.raises(RuntimeError, match="nothing should run"):
         robustness.run_study(tmp_path, Client(), log=lambda *_: None, progress=False)
     assert submitted == [f"hfic-run-{first}"]
+
+
+def test_every_run_of_the_study_is_stored_under_its_key():
+    """`--robustness` finds every run of the study in reproduction/ and runs none again (a
+    change of the schema or of run_key that moves the keys fails here)."""
+    from hfic_drake.studies.reproduction import RESULTS
+
+    for part in robustness.parts():
+        stored = {p.stem for p in (RESULTS / "robustness" / part.name / "runs").glob("*.json")}
+        assert stored == {p.key for p in part.sweep.points}, part.name

@@ -2,6 +2,7 @@
 runs, error / timeout rows, a killed worker, interrupt and resume) and the plots. Every
 sweep here is a few runs of 0.5 s or less of the circle on the table (no approach)."""
 
+import dataclasses as dc
 import json
 import os
 import signal
@@ -18,11 +19,12 @@ from hfic_drake.analysis.metrics import comparison_metrics
 from hfic_drake.cli import main
 from hfic_drake.runs.compare import compare, speed_curves, variant_scenario
 from hfic_drake.runs.executor import SINGLE_THREADED, dask_client
-from hfic_drake.runs.sweep import SweepResult, load_sweep, metric_names, run_sweep
+from hfic_drake.runs.sweep import (SweepResult, load_sweep, make_point, metric_names, run_key,
+                                   run_sweep)
 from hfic_drake.scenario.loader import dump_scenario, scenario_from_text
 from hfic_drake.scenario.overrides import with_overrides
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.scenario.schema import Scenario, ScenarioError
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.station.results import scenario_hash
 from hfic_drake.station.simulation import simulate
@@ -420,3 +422,21 @@ def test_best_points_among_valid_runs_skip_losses_and_runs_outside_the_envelope(
     assert best_points(frame, "force_rms_error_N")["controller.kp"].tolist() == [3.0]
     assert best_points(frame, "force_rms_error_N", valid_only=True)[
         "controller.kp"].tolist() == [0.0]
+
+
+def test_a_run_key_survives_a_field_added_with_its_default():
+    """A stored run's key is of the scenario's differences from the schema's defaults: a
+    schema that gains a field keeps every key while the field holds its default, and a run
+    that sets it gets another key."""
+    base = variant_scenario(load_scenario(diagrams_dir() / "exp3_cylinder_fast.yaml"),
+                            "conventional")
+    key = make_point(0, "conventional", {}, base).key
+    extended = dc.make_dataclass("Scenario", [("new_knob", float, dc.field(default=1.0))],
+                                 bases=(Scenario,))
+    grown = extended(**{f.name: getattr(base, f.name) for f in dc.fields(base)})
+    assert run_key(grown, "conventional") == key
+    assert run_key(dc.replace(grown, new_knob=2.0), "conventional") != key
+    # What the run simulates changes it; the other variants' texts do not.
+    assert run_key(dc.replace(base, duration=base.duration + 1.0), "conventional") != key
+    assert run_key(dc.replace(base, variants={}), "conventional") == key
+    assert run_key(base, "hybrid") != key

@@ -85,13 +85,18 @@ class SpeedCurve:
                 "kept_up_to": plain(self.kept_up_to())}
 
 
-def onset_text(o: Onset | None, scale_digits: int = 2) -> str:
-    """An onset in words: its speed scale (to `scale_digits` decimals) and the run's peak
-    speeds (REPRODUCTION.md's tables and `hfic speed-limit` print it so)."""
+def onset_text(o: Onset | None, full: bool = False) -> str:
+    """An onset in words: its speed scale and the run's peak speeds, in the short form of
+    REPRODUCTION.md's tables, or `full` (as `hfic speed-limit` prints a curve: the scale to
+    three decimals, and the limits an envelope onset left)."""
     if o is None:
         return "none on the grid"
-    return (f"scale {o.speed_scale:.{scale_digits}f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} "
-            f"rad/s, TCP {o.tcp_speed_m_s:.3f} m/s, {o.tcp_angular_speed_rad_s:.2f} rad/s")
+    if not full:
+        return (f"scale {o.speed_scale:.2f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} rad/s, "
+                f"TCP {o.tcp_speed_m_s:.3f} m/s, {o.tcp_angular_speed_rad_s:.2f} rad/s")
+    return (f"scale {o.speed_scale:.3f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} rad/s, "
+            f"v {o.tcp_speed_m_s:.3f} m/s, omega {o.tcp_angular_speed_rad_s:.2f} rad/s"
+            + ("" if o.what in ("contact loss", "contact kept") else f" ({o.what})"))
 
 
 def curves_from_dict(data: dict) -> dict[str, SpeedCurve]:
@@ -142,16 +147,11 @@ def curves_as_dict(curves: dict[str, SpeedCurve], faster: str = "hybrid",
 def format_speed_curves(curves: dict[str, SpeedCurve]) -> str:
     """Both onsets per variant, then the curves (one row per run)."""
 
-    def onset(o: Onset | None) -> str:  # (with the limits an envelope onset left)
-        return onset_text(o, 3) + ("" if o is None or o.what in ("contact loss",
-                                                                 "contact kept")
-                                   else f" ({o.what})")
-
     lines = []
     for name, c in curves.items():
-        lines += [f"{name}:", f"  contact-loss onset    {onset(c.loss_onset())}",
-                  f"  actuator-limit onset  {onset(c.actuator_onset())}",
-                  f"  contact kept up to    {onset(c.kept_up_to())}"]
+        lines += [f"{name}:", f"  contact-loss onset    {onset_text(c.loss_onset(), True)}",
+                  f"  actuator-limit onset  {onset_text(c.actuator_onset(), True)}",
+                  f"  contact kept up to    {onset_text(c.kept_up_to(), True)}"]
     lines.append(f"  {'variant':>24}  {'scale':>6}  {'RMS [N]':>8}  {'min F [N]':>9}  "
                  f"{'losses':>6}  {'lift-offs':>9}  {'||qdot||':>8}  {'v [m/s]':>7}  "
                  f"{'omega':>6}  envelope")

@@ -22,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scenario.loader import dump_scenario, load_yaml, read_scenario_file, scenario_from_text
-from ..scenario.schema import ScenarioError
+from ..scenario.loader import (differences, dump_scenario, load_yaml, read_scenario_file,
+                              scenario_from_text)
+from ..scenario.schema import Scenario, ScenarioError
 from ..station.preflight import load_scenario
 from .compare import variant_scenario
 
@@ -74,7 +75,7 @@ class Point:
     variant: str
     params: dict[str, float]
     scenario_yaml: str  # resolved: what the worker builds
-    key: str  # hash of scenario_yaml and variant
+    key: str  # run_key of its scenario and variant
 
 
 @dc.dataclass
@@ -87,9 +88,17 @@ class Sweep:
     points: list[Point]
 
 
-def run_key(scenario_yaml: str, variant: str) -> str:
-    """Stable across processes and sessions: the table's row identity."""
-    return hashlib.sha256(f"{variant}\n{scenario_yaml}".encode()).hexdigest()[:16]
+def run_key(scenario: Scenario, variant: str) -> str:
+    """The table's row identity, stable across processes and sessions: a hash of the variant
+    and of the fields of `scenario` that differ from the schema's defaults
+    (`loader.differences`; its `variants` left out), so that a schema change that only adds
+    a field with its default keeps every stored run's key. (A change of a default value
+    keeps the keys of the runs that leave it unset although they now simulate another
+    scenario: such a change removes the stored runs it concerns.)"""
+    defaults = type(scenario)()
+    changed = differences(dc.replace(scenario, variants=defaults.variants), defaults)
+    text = json.dumps(changed, sort_keys=True)
+    return hashlib.sha256(f"{variant}\n{text}".encode()).hexdigest()[:16]
 
 
 def metric_names() -> list[str]:
@@ -214,7 +223,7 @@ def make_point(index: int, variant: str, params: dict, scenario) -> Point:
     # A run's key is what it simulates: the other variants' texts do not change it (so
     # writing tuned gains into a variant leaves the stored runs of the others).
     text = dump_scenario(dc.replace(scenario, variants={}))
-    return Point(index, variant, params, text, run_key(text, variant))
+    return Point(index, variant, params, text, run_key(scenario, variant))
 
 
 class RunTimeout(RuntimeError):

@@ -333,6 +333,30 @@ def dump_scenario(s: Scenario) -> str:
     return text + "".join(f"{name}: null\n" for name in nulls)
 
 
+def differences(node, default) -> dict:
+    """The fields of the dataclass `node` whose values differ from those of `default` (of the
+    same type), as plain data: a nested dataclass by its own differences, a union's member
+    of another type than the default's by {"!Tag": its differences from that type's
+    defaults}, any other value as itself (a pose as its YAML). A field that holds its
+    default is left out, so a field added to the schema with its default changes nothing."""
+    out = {}
+    for f in dc.fields(node):
+        value, base = getattr(node, f.name), getattr(default, f.name)
+        if dc.is_dataclass(value) and type(value) is type(base):
+            changed = differences(value, base)
+            if changed:
+                out[f.name] = changed
+        elif dc.is_dataclass(value):
+            out[f.name] = {f"!{type(value).__name__}": differences(value, type(value)())}
+        elif dc.is_dataclass(base) or _plain(value) != _plain(base):
+            out[f.name] = _plain(value)
+    return out
+
+
+def _plain(value):
+    return yaml_dump_typed(value) if isinstance(value, Transform) else value
+
+
 def read_scenario_file(path: Path, what: str = "scenario file") -> str:
     """The text of a scenario file (or of a sweep file, `what`), or a ScenarioError saying
     why it is not one."""
