@@ -13,7 +13,7 @@ import importlib
 _PUBLIC = {
     # Scenarios
     "Scenario": "scenario.schema",
-    "ScenarioError": "scenario.schema",
+    "UserError": "scenario.schema",
     "read_scenario": "scenario.loader",
     "dump_scenario": "scenario.loader",
     "apply_scenario_text": "scenario.loader",

@@ -42,7 +42,7 @@ from .control.robot_model import SingularityError
 from .runs.executor import TasksInterrupted
 from .scenario.loader import dump_scenario
 from .scenario.resources import diagrams_dir
-from .scenario.schema import DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, range_error
+from .scenario.schema import DURATION_RANGE, SPEED_SCALE_RANGE, UserError, range_error
 from .station import interrupts
 from .station.preflight import load_scenario
 from .station.results import StopKind, scenario_hash
@@ -70,7 +70,7 @@ def _noted(message: str, after: float = 1.0):
 def _check_flag(flag: str, value, low, high, low_open=False) -> None:
     error = range_error(flag, value, low, high, low_open)
     if error:
-        raise ScenarioError(error.replace(f"'{flag}'", flag, 1))
+        raise UserError(error.replace(f"'{flag}'", flag, 1))
 
 
 def _check_output(flag: str, value, folder: bool = False, overwrite: bool = False) -> None:
@@ -81,21 +81,21 @@ def _check_output(flag: str, value, folder: bool = False, overwrite: bool = Fals
         return
     path = Path(value)
     if not folder and path.exists() and not overwrite:
-        raise ScenarioError(f"{flag} {value}: the file exists (hfic replaces no result); "
+        raise UserError(f"{flag} {value}: the file exists (hfic replaces no result); "
                             "give another name, or --overwrite")
     if folder and path.exists() and not path.is_dir():
-        raise ScenarioError(f"{flag} {value}: exists and is not a folder; give a folder")
+        raise UserError(f"{flag} {value}: exists and is not a folder; give a folder")
     if not folder and path.is_dir():
-        raise ScenarioError(f"{flag} {value}: is a folder; give a file name")
+        raise UserError(f"{flag} {value}: is a folder; give a file name")
     if not folder and path.exists() and not os.access(path, os.W_OK):
-        raise ScenarioError(f"{flag} {value}: the file exists and is not writable")
+        raise UserError(f"{flag} {value}: the file exists and is not writable")
     ancestor = path if folder else path.parent
     while not ancestor.exists() and ancestor != ancestor.parent:
         ancestor = ancestor.parent
     if not ancestor.is_dir():
-        raise ScenarioError(f"{flag} {value}: {ancestor} is a file, not a folder")
+        raise UserError(f"{flag} {value}: {ancestor} is a file, not a folder")
     if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise ScenarioError(f"{flag} {value}: cannot write in {ancestor}")
+        raise UserError(f"{flag} {value}: cannot write in {ancestor}")
 
 
 def _write(path, text: str) -> None:
@@ -131,15 +131,15 @@ def _variants(args, scenario):
         return list(scenario.variants)
     names = [n.strip() for n in args.variants.split(",") if n.strip()]
     if not names:
-        raise ScenarioError(f"--variants {args.variants!r} names no variant; the scenario "
+        raise UserError(f"--variants {args.variants!r} names no variant; the scenario "
                             "has: " + ", ".join(scenario.variants))
     unknown = [n for n in names if n not in scenario.variants]
     if unknown:
-        raise ScenarioError(f"--variants: unknown {unknown}; the scenario has: "
+        raise UserError(f"--variants: unknown {unknown}; the scenario has: "
                             + ", ".join(scenario.variants))
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
-        raise ScenarioError(f"--variants names {repeated} more than once")
+        raise UserError(f"--variants names {repeated} more than once")
     return names
 
 
@@ -191,8 +191,8 @@ def _compare(args) -> int:
         with _parallel(args, in_process=bool(args.html)) as (client, stop):  # Meshcat: here
             runs = compare(scenario, names, html_dir=args.html, client=client, stop=stop,
                            title=stem)
-    except ScenarioError as e:  # from the builder: blame the source
-        raise ScenarioError(f"{_source(args)}: {e}") from None
+    except UserError as e:  # from the builder: blame the source
+        raise UserError(f"{_source(args)}: {e}") from None
     results = {name: result for name, (result, _) in runs.items()}
     table = {name: {**metrics, "safety_violations": results[name].violations,
                     "stop_reason": results[name].stop_reason}
@@ -218,10 +218,10 @@ def _scales(text: str) -> list[float]:
     try:
         scales = sorted({float(x) for x in text.split(",") if x.strip()})
     except ValueError:
-        raise ScenarioError(f"--scales: comma-separated numbers expected, got {text!r}") \
+        raise UserError(f"--scales: comma-separated numbers expected, got {text!r}") \
             from None
     if not scales:
-        raise ScenarioError(f"--scales {text!r} names no speed scale")
+        raise UserError(f"--scales {text!r} names no speed scale")
     for scale in scales:
         _check_flag("--scales", scale, *SPEED_SCALE_RANGE, True)
     return scales
@@ -231,7 +231,7 @@ def _ratio(text: str | None, names: list[str]) -> tuple[str, str]:
     """The FASTER, SLOWER variants of --ratio (default: hybrid, conventional if both run)."""
     faster, comma, slower = (text or "hybrid,conventional").partition(",")
     if text is not None and not (comma and faster in names and slower in names):
-        raise ScenarioError(f"--ratio {text!r}: two of the variants run, FASTER,SLOWER; "
+        raise UserError(f"--ratio {text!r}: two of the variants run, FASTER,SLOWER; "
                             "they are: " + ", ".join(names))
     return faster, slower
 
@@ -274,7 +274,7 @@ def _parallel(args, in_process: bool = False):
     from .runs.executor import dask_client, stop_on_signals
 
     if args.workers is not None and args.workers < 0:
-        raise ScenarioError(f"--workers must be 0 (this process) or more, got {args.workers}")
+        raise UserError(f"--workers must be 0 (this process) or more, got {args.workers}")
     if in_process or (args.workers == 0 and not args.scheduler):
         yield None, None
         return
@@ -304,25 +304,25 @@ def _sweep(args) -> int:
     from .runs.sweep import SweepResult, VALIDITY_METRICS, best_points, load_sweep, run_sweep
 
     if len(args.paths) != 1:
-        raise ScenarioError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
+        raise UserError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
     if args.workers is not None and args.workers < 1:
-        raise ScenarioError(f"--workers must be at least 1, got {args.workers}")
+        raise UserError(f"--workers must be at least 1, got {args.workers}")
     if args.run_timeout is not None and not args.run_timeout > 0:
-        raise ScenarioError(f"--run-timeout must be positive, got {args.run_timeout}")
+        raise UserError(f"--run-timeout must be positive, got {args.run_timeout}")
     if args.duration is not None and not args.duration > 0:
-        raise ScenarioError(f"--duration must be positive, got {args.duration}")
+        raise UserError(f"--duration must be positive, got {args.duration}")
     sweep = load_sweep(args.paths[0], args.duration)  # every point checked before any run
     if args.best not in sweep.metrics:
-        raise ScenarioError(f"--best: '{args.best}' is not among the sweep's metrics: "
+        raise UserError(f"--best: '{args.best}' is not among the sweep's metrics: "
                             + ", ".join(sweep.metrics))
     missing = [m for m in VALIDITY_METRICS if m not in sweep.metrics]
     if args.valid_only and missing:
-        raise ScenarioError(f"--valid-only needs the sweep's metrics to include {missing}")
+        raise UserError(f"--valid-only needs the sweep's metrics to include {missing}")
     # The default folder is named by the sweep's runs: the identical sweep resumes there.
     out = Path(args.out) if args.out else Path("out") / "sweeps" / (
         f"{Path(args.paths[0]).stem}_{scenario_hash(*(p.key for p in sweep.points))}")
     if args.resume and not (out / "runs").is_dir():
-        raise ScenarioError(f"--resume: {out} holds no runs to resume")
+        raise UserError(f"--resume: {out} holds no runs to resume")
     variants = list(dict.fromkeys(p.variant for p in sweep.points))
     print(f"{args.paths[0]}: {len(sweep.points)} runs ({len(variants)} variants x "
           f"{len(sweep.points) // len(variants)} points) into {out}", flush=True)
@@ -364,19 +364,19 @@ def _sweep_plot(args) -> int:
     from .runs.sweep import SweepResult
 
     if len(args.paths) != 2:
-        raise ScenarioError("usage: hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] "
+        raise UserError("usage: hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] "
                             "[--pareto METRIC METRIC]")
     folder = Path(args.paths[1])
     frame = SweepResult.load(folder)
     parameters, metrics = frame.attrs["parameters"], frame.attrs["metrics"]
     if args.x is None and args.pareto is None:
-        raise ScenarioError("hfic sweep plot: give --x (and --y) with --metric, or "
+        raise UserError("hfic sweep plot: give --x (and --y) with --metric, or "
                             "--pareto METRIC METRIC")
     for option, value, allowed in (("--x", args.x, parameters), ("--y", args.y, parameters),
                                    ("--metric", args.metric, metrics),
                                    *(("--pareto", m, metrics) for m in args.pareto or ())):
         if value is not None and value not in allowed:
-            raise ScenarioError(f"{option}: '{value}' is not in {folder}'s table; allowed: "
+            raise UserError(f"{option}: '{value}' is not in {folder}'s table; allowed: "
                                 + ", ".join(allowed))
     # A figure is named by what it shows and by the table's rows it was drawn from.
     rows = scenario_hash(*frame["key"].astype(str))
@@ -437,7 +437,7 @@ def _run(args) -> int:
         try:
             meshcat = visualization.start_meshcat(port=args.meshcat_port)
         except RuntimeError as e:
-            raise ScenarioError(f"--meshcat-port {args.meshcat_port}: {e}") from None
+            raise UserError(f"--meshcat-port {args.meshcat_port}: {e}") from None
 
     def built(station):
         built_note()
@@ -452,8 +452,8 @@ def _run(args) -> int:
             result = simulate(scenario, meshcat=meshcat, html=args.html, live=args.meshcat,
                               on_built=built, title=f"{Path(args.scenario).stem}: "
                               f"{_controller_label(scenario)}")
-    except ScenarioError as e:  # from the builder (e.g. an unreachable path)
-        raise ScenarioError(f"{_source(args)}: {e}") from None
+    except UserError as e:  # from the builder (e.g. an unreachable path)
+        raise UserError(f"{_source(args)}: {e}") from None
     if args.html:
         print(f"wrote the playback page to {args.html} "
               f"({Path(args.html).stat().st_size / 1e6:.2f} MB)")
@@ -618,7 +618,7 @@ def main(argv=None) -> int:
         with interrupts.handled():
             try:
                 return args.func(args)
-            except (ScenarioError, ConnectionError) as e:  # ConnectionError: --scheduler
+            except (UserError, ConnectionError) as e:  # ConnectionError: --scheduler
                 print(f"hfic: error: {e}", file=sys.stderr)
                 return EXIT_USER_ERROR
             except (SingularityError, FloatingPointError) as e:  # numerical faults of a run

@@ -1,6 +1,6 @@
 """Fuzz test of the scenario loader (hypothesis): the shipped scenario files, mutated in their
 values, types, keys and tags (NaN and inf included) and in their text, either load into a
-scenario that passes every check, or fail with a ScenarioError naming the file or
+scenario that passes every check, or fail with a UserError naming the file or
 --scenario-text; nothing else (no other exception, no crash). A few of the mutants that load
 are also run for a fraction of a second through the command line."""
 
@@ -17,7 +17,7 @@ from hfic_drake.cli import main
 from hfic_drake.scenario import schema as sc
 from hfic_drake.scenario import loader as scenario_loader
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.scenario.schema import UserError
 from hfic_drake.station.preflight import load_scenario
 
 FILES = sorted(diagrams_dir().glob("*.yaml"))
@@ -146,8 +146,8 @@ def test_mutated_scenarios_load_or_fail_cleanly(tmp_path_factory):
     def check(text, as_text):
         try:
             _load(text, as_text, path)
-        except ScenarioError as e:
-            OUTCOMES["ScenarioError"] += 1
+        except UserError as e:
+            OUTCOMES["UserError"] += 1
             assert (str(path) in str(e)) or ("--scenario-text" in str(e)) or \
                 ("approach_flat.yaml" in str(e)), str(e)
         else:
@@ -172,7 +172,7 @@ def test_mutants_that_load_run_cleanly(tmp_path_factory, capsys):
         path.write_text(text)
         try:
             load_scenario(path)
-        except ScenarioError:
+        except UserError:
             return
         code = main(["run", str(path), "--duration", "0.02", "--out", str(folder),
                      "--overwrite"])

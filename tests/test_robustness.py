@@ -17,7 +17,7 @@ from hfic_drake.runs.sweep import RandomSamples, Range, SweepSpec, draw_samples,
 from hfic_drake.scenario.loader import dump_scenario
 from hfic_drake.scenario.overrides import copy_field, get_field
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.scenario.schema import UserError
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.studies import budget, preset, robustness, runner
 
@@ -58,7 +58,7 @@ def test_integer_ranges_draw_whole_numbers_inside_the_range():
     ("  samples: 2\n", ["neither 'ranges' nor 'normal'"]),
 ])
 def test_malformed_draws_are_refused_naming_the_key(tmp_path, text, words):
-    with pytest.raises(ScenarioError) as error:
+    with pytest.raises(UserError) as error:
         load_sweep(_write_sweep(tmp_path, text))
     assert all(w in str(error.value) for w in words), str(error.value)
 

@@ -15,7 +15,7 @@ from pydrake.common.schema import Transform
 from hfic_drake.runs.compare import variant_scenario
 from hfic_drake.scenario.loader import Tagged, TaggedLoader, apply_scenario_text
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import Scenario, ScenarioError
+from hfic_drake.scenario.schema import Scenario, UserError
 from hfic_drake.station.builder import build_diagram
 from hfic_drake.station.preflight import check_models
 from hfic_drake.station.preflight import load_scenario
@@ -55,7 +55,7 @@ def test_malformed_scenarios_name_the_key(tmp_path, name):
     text, expected = MALFORMED[name]
     path = tmp_path / name
     path.write_text(text)
-    with pytest.raises(ScenarioError) as error:
+    with pytest.raises(UserError) as error:
         load_scenario(path)
     message = str(error.value)
     assert str(path) in message or "scenario" in message
@@ -63,7 +63,7 @@ def test_malformed_scenarios_name_the_key(tmp_path, name):
 
 
 def test_missing_file_is_reported(tmp_path):
-    with pytest.raises(ScenarioError, match="no such scenario file"):
+    with pytest.raises(UserError, match="no such scenario file"):
         load_scenario(tmp_path / "nope.yaml")
 
 
@@ -79,12 +79,12 @@ def test_scenario_text_applies_on_top(tmp_path):
 def test_unreachable_path_is_reported_before_simulating():
     scenario = load_scenario(diagrams_dir() / "approach_flat.yaml",
                              "surface: !Plane {X_WS: {translation: [1.5, 0.0, 0.25]}}")
-    with pytest.raises(ScenarioError, match="not reachable"):
+    with pytest.raises(UserError, match="not reachable"):
         build_diagram(scenario)
 
 
 def test_path_off_the_table_is_reported_at_load():
-    with pytest.raises(ScenarioError, match="'path' leaves the surface"):
+    with pytest.raises(UserError, match="'path' leaves the surface"):
         load_scenario(diagrams_dir() / "approach_flat.yaml", "path: !Hold {uv: [1.5, 0.0]}")
 
 

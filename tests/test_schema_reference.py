@@ -41,7 +41,7 @@ def test_every_declared_range_is_enforced_by_the_loader():
                     else bounds[1] * 2 + 1)
             try:
                 sc.check_declared(node, "test", "x")
-            except sc.ScenarioError as e:
+            except sc.UserError as e:
                 assert f"'x.{f.name}" in str(e) and "out of range" in str(e), str(e)
                 checked += 1
             else:

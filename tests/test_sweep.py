@@ -24,7 +24,7 @@ from hfic_drake.runs.sweep import (SweepResult, load_sweep, make_point, metric_n
 from hfic_drake.scenario.loader import dump_scenario, scenario_from_text
 from hfic_drake.scenario.overrides import with_overrides
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import Scenario, ScenarioError
+from hfic_drake.scenario.schema import Scenario, UserError
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.station.results import scenario_hash
 from hfic_drake.station.simulation import simulate
@@ -74,7 +74,7 @@ def test_with_overrides_sets_nested_fields_and_list_elements():
     ({"impedance.damping_ratio": 3.0}, ["'impedance.damping_ratio'", "allowed (0.0, 2.0]"]),
 ])
 def test_with_overrides_errors_name_the_path_and_what_is_allowed(overrides, words):
-    with pytest.raises(ScenarioError) as e:
+    with pytest.raises(UserError) as e:
         with_overrides(load_scenario(CIRCLE), overrides, "here")
     assert str(e.value).startswith("here: ")
     for word in words:
@@ -225,7 +225,7 @@ def test_finished_sweep_rerun_does_no_work(grid_2d, client):
 def test_a_folder_of_another_sweep_is_refused(grid_2d, tmp_path):
     _, out = grid_2d
     other = write_sweep(tmp_path, "grid: {speed_scale: [1.0]}\nduration: 0.5\n")
-    with pytest.raises(ScenarioError, match="runs of another sweep"):
+    with pytest.raises(UserError, match="runs of another sweep"):
         run_sweep(load_sweep(other), out, client=None, progress=False)
 
 

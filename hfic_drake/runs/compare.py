@@ -13,7 +13,7 @@ from ..analysis.metrics import comparison_metrics
 from ..analysis.speed_study import SpeedCurve
 from ..scenario.loader import apply_scenario_text, dump_scenario, scenario_from_text
 from ..scenario.overrides import with_overrides
-from ..scenario.schema import Scenario, ScenarioError, path_start_time
+from ..scenario.schema import Scenario, UserError, path_start_time
 from ..station.results import SimulationResult
 from ..station.simulation import Interrupted, simulate
 from ..systems import visualization
@@ -26,7 +26,7 @@ def variant_scenario(scenario: Scenario, name: str, overrides: dict | None = Non
     see overrides.with_overrides) on top, validated; errors name `source` (default: the
     variant)."""
     if name not in scenario.variants:
-        raise ScenarioError(f"variants: no variant '{name}'; the scenario has: "
+        raise UserError(f"variants: no variant '{name}'; the scenario has: "
                             + ", ".join(scenario.variants))
     variant = apply_scenario_text(scenario, scenario.variants[name],
                                   source or f"variants.{name}")

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..scenario.loader import (differences, dump_scenario, load_yaml, read_scenario_file,
                               scenario_from_text)
-from ..scenario.schema import Scenario, ScenarioError
+from ..scenario.schema import Scenario, UserError
 from ..station.preflight import load_scenario
 from .compare import variant_scenario
 
@@ -116,42 +116,42 @@ def draw_samples(spec: SweepSpec, source: str) -> list[dict]:
     """The parameter values of every point before the variants: grid x random."""
     for path, values in spec.grid.items():
         if not values:
-            raise ScenarioError(f"{source}: 'grid.{path}' is an empty list; give at least "
+            raise UserError(f"{source}: 'grid.{path}' is an empty list; give at least "
                                 "one value")
     grid = [dict(zip(spec.grid, values)) for values in itertools.product(*spec.grid.values())]
     r = spec.random
     if r is None:
         return grid
     if r.samples < 1:
-        raise ScenarioError(f"{source}: 'random.samples' = {r.samples}; allowed: >= 1")
+        raise UserError(f"{source}: 'random.samples' = {r.samples}; allowed: >= 1")
     if not r.ranges and not r.normal:
-        raise ScenarioError(f"{source}: 'random' has neither 'ranges' nor 'normal'; give "
+        raise UserError(f"{source}: 'random' has neither 'ranges' nor 'normal'; give "
                             "dotted paths with {low, high} or {mean, std}")
     both = [p for p in r.normal if p in r.ranges]
     if both:
-        raise ScenarioError(f"{source}: '{both[0]}' is in both 'random.ranges' and "
+        raise UserError(f"{source}: '{both[0]}' is in both 'random.ranges' and "
                             "'random.normal'")
     for path, normal in r.normal.items():
         if path in spec.grid:
-            raise ScenarioError(f"{source}: '{path}' is in both 'grid' and 'random.normal'")
+            raise UserError(f"{source}: '{path}' is in both 'grid' and 'random.normal'")
         if not (math.isfinite(normal.mean) and math.isfinite(normal.std) and
                 normal.std >= 0.0):
-            raise ScenarioError(f"{source}: 'random.normal.{path}' has mean = {normal.mean}, "
+            raise UserError(f"{source}: 'random.normal.{path}' has mean = {normal.mean}, "
                                 f"std = {normal.std}; allowed: finite, std >= 0")
     for path, span in r.ranges.items():
         where = f"random.ranges.{path}"
         if path in spec.grid:
-            raise ScenarioError(f"{source}: '{path}' is in both 'grid' and 'random.ranges'")
+            raise UserError(f"{source}: '{path}' is in both 'grid' and 'random.ranges'")
         if span.integer and (span.log or not (float(span.low).is_integer() and
                                               float(span.high).is_integer())):
-            raise ScenarioError(f"{source}: '{where}' draws integers: give whole low and high "
+            raise UserError(f"{source}: '{where}' draws integers: give whole low and high "
                                 "and no log")
         if not (math.isfinite(span.low) and math.isfinite(span.high) and
                 span.low <= span.high):
-            raise ScenarioError(f"{source}: '{where}' has low = {span.low} > high = "
+            raise UserError(f"{source}: '{where}' has low = {span.low} > high = "
                                 f"{span.high}; allowed: finite low <= high")
         if span.log and span.low <= 0.0:
-            raise ScenarioError(f"{source}: '{where}' is log-uniform and needs low > 0, got "
+            raise UserError(f"{source}: '{where}' is log-uniform and needs low > 0, got "
                                 f"{span.low}")
     rng = np.random.default_rng(r.seed)
     drawn = []
@@ -174,29 +174,29 @@ def load_sweep(path, duration: float | None = None,
                grid: dict[str, list[float]] | None = None) -> Sweep:
     """Reads a sweep file and resolves (and validates) the scenario of every point;
     `duration` overrides the file's, and `grid` its grid (e.g. one widened past an edge).
-    Raises ScenarioError naming the file and the key."""
+    Raises UserError naming the file and the key."""
     path = Path(path)
     source = str(path)
     spec = _read_spec(path)
     if grid is not None:
         spec = dc.replace(spec, grid=grid)
     if not spec.scenario:
-        raise ScenarioError(f"{source}: 'scenario' (the base scenario file) is missing")
+        raise UserError(f"{source}: 'scenario' (the base scenario file) is missing")
     if not spec.grid and spec.random is None:
-        raise ScenarioError(f"{source}: give the parameters in 'grid' and/or 'random'")
+        raise UserError(f"{source}: give the parameters in 'grid' and/or 'random'")
     if not (path.parent / spec.scenario).is_file():
-        raise ScenarioError(f"{source}: 'scenario': no such file {path.parent / spec.scenario} "
+        raise UserError(f"{source}: 'scenario': no such file {path.parent / spec.scenario} "
                             "(the path is relative to the sweep file's folder)")
     base = load_scenario(path.parent / spec.scenario)
     variants = spec.variants or list(base.variants)
     unknown = [v for v in variants if v not in base.variants]
     if unknown:
-        raise ScenarioError(f"{source}: 'variants': unknown {unknown}; {spec.scenario} has: "
+        raise UserError(f"{source}: 'variants': unknown {unknown}; {spec.scenario} has: "
                             + ", ".join(base.variants))
     known = metric_names()
     bad = [m for m in spec.metrics if m not in known]
     if bad:
-        raise ScenarioError(f"{source}: 'metrics': unknown {bad}; allowed: "
+        raise UserError(f"{source}: 'metrics': unknown {bad}; allowed: "
                             + ", ".join(known))
     duration = spec.duration if duration is None else duration
     fixed = {} if duration is None else {"duration": duration}
@@ -210,7 +210,7 @@ def load_sweep(path, duration: float | None = None,
             points.append(make_point(len(points), variant, params, scenario))
     keys = [p.key for p in points]
     if len(set(keys)) != len(keys):
-        raise ScenarioError(f"{source}: some points resolve to the same scenario (repeated "
+        raise UserError(f"{source}: some points resolve to the same scenario (repeated "
                             "values?); each run must differ")
     parameters = list(spec.grid) + (list(spec.random.ranges) + list(spec.random.normal)
                                     if spec.random else [])
@@ -314,7 +314,7 @@ class SweepResult:
         planned = {p.key for p in sweep.points}
         foreign = [k for k in self.rows if k not in planned]
         if foreign:
-            raise ScenarioError(
+            raise UserError(
                 f"{self.folder}: holds {len(foreign)} runs of another sweep (or of other "
                 "parameter values / duration); give another --out or remove the folder")
 
@@ -363,7 +363,7 @@ class SweepResult:
         folder = Path(folder)
         info_path = folder / "sweep.json"
         if not info_path.is_file():
-            raise ScenarioError(f"{folder}: not a sweep result folder (no sweep.json)")
+            raise UserError(f"{folder}: not a sweep result folder (no sweep.json)")
         info = json.loads(info_path.read_text())
         rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
         columns = (["key", "index", "variant"] + info["parameters"] + info["metrics"] +

@@ -20,7 +20,7 @@ import yaml
 from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from .schema import Scenario, ScenarioError, check_declared
+from .schema import Scenario, UserError, check_declared
 
 # Input size limits (docs/scenarios.md, "Limits"): far above any real scenario (the shipped ones are
 # under 3 kB), low enough that a wrong file fails at once instead of after minutes.
@@ -86,11 +86,11 @@ def _check_numbers(node, where: str, source: str, length: int | None = None) -> 
     """`node` is a list of `length` finite numbers (a pose's vectors)."""
     if not isinstance(node, list) or not all(_is_number(x) for x in node) or \
             (length is not None and len(node) != length):
-        raise ScenarioError(f"{source}: '{where}' must be a list of {length} numbers, "
+        raise UserError(f"{source}: '{where}' must be a list of {length} numbers, "
                             f"got {_short(node)}")
     for i, x in enumerate(node):
         if not math.isfinite(x):
-            raise ScenarioError(f"{source}: '{where}[{i}]' = {x!r} must be finite")
+            raise UserError(f"{source}: '{where}[{i}]' = {x!r} must be finite")
 
 
 # The rotations of a pose: !Rpy {deg: [r, p, y]}, !AngleAxis {angle_deg, axis}, !Identity {}.
@@ -100,28 +100,28 @@ _ROTATION_KEYS = {"Rpy": {"deg"}, "AngleAxis": {"angle_deg", "axis"}, "Identity"
 def _check_transform(node, where: str, source: str) -> None:
     """A deterministic pose in the world: `translation` (3 numbers) and a `rotation` tag."""
     if not isinstance(node, dict):
-        raise ScenarioError(f"{source}: '{where}' must be a mapping with translation and "
+        raise UserError(f"{source}: '{where}' must be a mapping with translation and "
                             f"rotation, got {_short(node)}")
     for key, value in node.items():
         path = f"{where}.{key}"
         if key == "base_frame":
             if value not in (None, "world"):
-                raise ScenarioError(f"{source}: '{path}' = {_short(value)}: poses are in the "
+                raise UserError(f"{source}: '{path}' = {_short(value)}: poses are in the "
                                     "world frame; omit base_frame or write 'world'")
         elif key == "translation":
             if isinstance(value, Tagged):
-                raise ScenarioError(f"{source}: '{path}' !{value.tag}: random poses are not "
+                raise UserError(f"{source}: '{path}' !{value.tag}: random poses are not "
                                     "supported; write [x, y, z] in metres")
             _check_numbers(value, path, source, 3)
         elif key == "rotation":
             if not isinstance(value, Tagged) or value.tag not in _ROTATION_KEYS:
                 got = f"!{value.tag}" if isinstance(value, Tagged) else repr(value)
-                raise ScenarioError(
+                raise UserError(
                     f"{source}: '{path}' must be !Rpy {{deg: [roll, pitch, yaw]}}, "
                     f"!AngleAxis {{angle_deg: a, axis: [x, y, z]}} or !Identity {{}}, got {got}")
             fields = value.value or {}
             if not isinstance(fields, dict) or set(fields) != _ROTATION_KEYS[value.tag]:
-                raise ScenarioError(
+                raise UserError(
                     f"{source}: '{path}' !{value.tag} takes exactly: "
                     + (", ".join(sorted(_ROTATION_KEYS[value.tag])) or "nothing")
                     + f"; got {_short(fields)}")
@@ -130,15 +130,15 @@ def _check_transform(node, where: str, source: str) -> None:
             if "axis" in fields:
                 _check_numbers(fields["axis"], f"{path}.axis", source, 3)
                 if not any(fields["axis"]):
-                    raise ScenarioError(f"{source}: '{path}.axis' must not be zero")
+                    raise UserError(f"{source}: '{path}.axis' must not be zero")
                 _check_numbers([fields["angle_deg"]], f"{path}.angle_deg", source, 1)
         else:
-            raise ScenarioError(f"{source}: unknown key '{path}'; a pose takes: base_frame, "
+            raise UserError(f"{source}: unknown key '{path}'; a pose takes: base_frame, "
                                 "translation, rotation")
 
 
 def check_yaml_node(node, schema, where: str, source: str, dumped: bool = False) -> None:
-    """Raises ScenarioError when `node` (plain YAML data) does not fit `schema`. `dumped`: a
+    """Raises UserError when `node` (plain YAML data) does not fit `schema`. `dumped`: a
     union's mapping without a tag is its first member, as yaml_dump_typed writes it (a user
     must write the tag)."""
     origin = typing.get_origin(schema)
@@ -152,21 +152,21 @@ def check_yaml_node(node, schema, where: str, source: str, dumped: bool = False)
             if isinstance(node, Tagged):
                 match = [c for c in classes if c.__name__ == node.tag]
                 if not match:
-                    raise ScenarioError(
+                    raise UserError(
                         f"{source}: '{where}' has the unknown tag !{node.tag}; allowed: "
                         + ", ".join(f"!{c.__name__}" for c in classes))
                 if not isinstance(node.value, dict):
-                    raise ScenarioError(
+                    raise UserError(
                         f"{source}: '{where}' !{node.tag} needs a mapping of its fields, e.g. "
                         f"!{node.tag} {{}}; got {_short(node.value)}")
                 check_yaml_node(node.value, match[0], where, source, dumped)
                 return
             if node is None:
-                raise ScenarioError(
+                raise UserError(
                     f"{source}: '{where}' must not be null; write one of "
                     + ", ".join(f"!{c.__name__} {{...}}" for c in classes))
             if len(classes) > 1 and node is not None and not dumped:
-                raise ScenarioError(
+                raise UserError(
                     f"{source}: '{where}' needs a tag to choose its kind, one of "
                     + ", ".join(f"!{c.__name__}" for c in classes))
             check_yaml_node(node, classes[0], where, source, dumped)
@@ -177,14 +177,14 @@ def check_yaml_node(node, schema, where: str, source: str, dumped: bool = False)
         _check_transform(node, where, source)
         return
     if isinstance(node, Tagged):
-        raise ScenarioError(f"{source}: '{where}' does not take a tag (!{node.tag})")
+        raise UserError(f"{source}: '{where}' does not take a tag (!{node.tag})")
     if isinstance(node, (dict, list)) and len(node) > MAX_ITEMS:
-        raise ScenarioError(f"{source}: '{where}' has {len(node)} entries; at most {MAX_ITEMS} "
+        raise UserError(f"{source}: '{where}' has {len(node)} entries; at most {MAX_ITEMS} "
                             "are allowed")
     if dc.is_dataclass(schema) or hasattr(schema, "__fields__"):
         # Ours, or Drake's own config types (e.g. MultibodyPlantConfig).
         if not isinstance(node, dict):
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: '{where}' must be a mapping of {schema.__name__} fields, "
                 f"got {_short(node)}")
         if dc.is_dataclass(schema):
@@ -195,42 +195,42 @@ def check_yaml_node(node, schema, where: str, source: str, dumped: bool = False)
         for key, value in node.items():
             path = f"{where}.{key}" if where else str(key)
             if key not in fields:
-                raise ScenarioError(
+                raise UserError(
                     f"{source}: unknown key '{path}'; {schema.__name__} takes: "
                     + ", ".join(fields))
             check_yaml_node(value, fields[key], path, source, dumped)
         return
     if origin is dict:
         if not isinstance(node, dict):
-            raise ScenarioError(f"{source}: '{where}' must be a mapping, got {_short(node)}")
+            raise UserError(f"{source}: '{where}' must be a mapping, got {_short(node)}")
         for key, item in node.items():
             check_yaml_node(key, args[0], f"{where} key", source, dumped)
             check_yaml_node(item, args[1], f"{where}.{key}", source, dumped)
         return
     if origin is list:
         if not isinstance(node, list):
-            raise ScenarioError(f"{source}: '{where}' must be a list, got {_short(node)}")
+            raise UserError(f"{source}: '{where}' must be a list, got {_short(node)}")
         for i, item in enumerate(node):
             check_yaml_node(item, args[0], f"{where}[{i}]", source, dumped)
         return
     if schema is bool:
         if not isinstance(node, bool):
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: '{where}' must be true or false, got {_short(node)}")
         return
     if schema is float:
         # YAML 1.1 reads 1e5 (no dot) as a string; Drake's parser reads it as the number.
         if not (_is_number(node) or (isinstance(node, str) and _NUMBER.fullmatch(node))):
-            raise ScenarioError(f"{source}: '{where}' must be a number, got {_short(node)} "
+            raise UserError(f"{source}: '{where}' must be a number, got {_short(node)} "
                                 "(write e.g. 1.5, 1.0e5 or 100000)")
         return
     if schema is int:
         if isinstance(node, bool) or not isinstance(node, int):
-            raise ScenarioError(f"{source}: '{where}' must be an integer, got {_short(node)}")
+            raise UserError(f"{source}: '{where}' must be an integer, got {_short(node)}")
         return
     if schema is str:
         if not isinstance(node, str):
-            raise ScenarioError(f"{source}: '{where}' must be a string, got {_short(node)}")
+            raise UserError(f"{source}: '{where}' must be a string, got {_short(node)}")
         return
 
 
@@ -267,32 +267,32 @@ def load_yaml(text: str, source: str, schema, defaults=None, empty=None,
     `text` checked (size, NUL bytes, syntax, duplicate keys, nesting, node count) and walked
     against the dataclass `schema` (`check_yaml_node`), then read by Drake's
     `yaml_load_typed` on top of `defaults` (a mapping's entries replace the defaults' instead
-    of adding to them). An empty text gives `defaults`, or the ScenarioError `empty` if given;
-    `dumped`: the text is `dump_scenario`'s (see `check_yaml_node`). Raises ScenarioError
+    of adding to them). An empty text gives `defaults`, or the UserError `empty` if given;
+    `dumped`: the text is `dump_scenario`'s (see `check_yaml_node`). Raises UserError
     naming `source`."""
     size = len(text.encode("utf-8", "surrogatepass"))
     if size > MAX_TEXT_BYTES:
-        raise ScenarioError(f"{source}: {size} bytes of YAML; at most {MAX_TEXT_BYTES} are "
+        raise UserError(f"{source}: {size} bytes of YAML; at most {MAX_TEXT_BYTES} are "
                             "allowed")
     if "\x00" in text:
-        raise ScenarioError(f"{source}: contains NUL bytes; the file must be YAML text")
+        raise UserError(f"{source}: contains NUL bytes; the file must be YAML text")
     try:
         data = yaml.load(text, Loader=TaggedLoader)
     except _DuplicateKey as e:
-        raise ScenarioError(f"{source}: {e}") from None
+        raise UserError(f"{source}: {e}") from None
     except yaml.YAMLError as e:
-        raise ScenarioError(f"{source}: not valid YAML: {yaml_problem(e)}") from None
+        raise UserError(f"{source}: not valid YAML: {yaml_problem(e)}") from None
     except RecursionError:
-        raise ScenarioError(f"{source}: the YAML is nested too deeply") from None
+        raise UserError(f"{source}: the YAML is nested too deeply") from None
     if data is None:
         if empty is not None:
             raise empty
         return schema() if defaults is None else defaults
     if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a {schema.__name__} must be a mapping of its fields, "
+        raise UserError(f"{source}: a {schema.__name__} must be a mapping of its fields, "
                             f"got {type(data).__name__}")
     if _count_nodes(data, MAX_NODES) > MAX_NODES:
-        raise ScenarioError(f"{source}: more than {MAX_NODES} YAML nodes (aliases counted at "
+        raise UserError(f"{source}: more than {MAX_NODES} YAML nodes (aliases counted at "
                             f"each use); that is not a {schema.__name__}")
     check_yaml_node(data, schema, "", source, dumped)
     try:
@@ -300,7 +300,7 @@ def load_yaml(text: str, source: str, schema, defaults=None, empty=None,
                                **({} if defaults is None else {"defaults": defaults}),
                                allow_schema_with_no_yaml=True, retain_map_defaults=False)
     except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as e:
-        raise ScenarioError(f"{source}: {e}") from None
+        raise UserError(f"{source}: {e}") from None
 
 
 def scenario_from_text(text: str, source: str = "scenario text",
@@ -309,7 +309,7 @@ def scenario_from_text(text: str, source: str = "scenario text",
     """The one way from YAML text to a checked Scenario: `text` applied on top of (a copy of)
     `defaults` (the schema's defaults if None) by `load_yaml`, then `validate_scenario`.
     `dumped`: `text` is `dump_scenario`'s (a sweep's or a worker's task)."""
-    empty = None if empty_ok else ScenarioError(
+    empty = None if empty_ok else UserError(
         f"{source}: the file is empty (no scenario fields); write {{}} to run the defaults")
     scenario = load_yaml(text, source, Scenario,
                          Scenario() if defaults is None else copy.deepcopy(defaults), empty,
@@ -358,22 +358,22 @@ def _plain(value):
 
 
 def read_scenario_file(path: Path, what: str = "scenario file") -> str:
-    """The text of a scenario file (or of a sweep file, `what`), or a ScenarioError saying
+    """The text of a scenario file (or of a sweep file, `what`), or a UserError saying
     why it is not one."""
     if path.is_dir():
-        raise ScenarioError(f"{path}: is a folder, not a {what}")
+        raise UserError(f"{path}: is a folder, not a {what}")
     if not path.is_file():
-        raise ScenarioError(f"{path}: no such {what}")
+        raise UserError(f"{path}: no such {what}")
     size = path.stat().st_size
     if size > MAX_TEXT_BYTES:
-        raise ScenarioError(f"{path}: {size} bytes; a {what} may have at most "
+        raise UserError(f"{path}: {size} bytes; a {what} may have at most "
                             f"{MAX_TEXT_BYTES}")
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ScenarioError(f"{path}: not a text file (not UTF-8 at byte {e.start})") from None
+        raise UserError(f"{path}: not a text file (not UTF-8 at byte {e.start})") from None
     except OSError as e:
-        raise ScenarioError(f"{path}: cannot be read: {e.strerror}") from None
+        raise UserError(f"{path}: cannot be read: {e.strerror}") from None
     return text
 
 
@@ -402,7 +402,7 @@ def read_scenario(path: str | Path | None = None, scenario_text: str = "") -> Sc
         validate_scenario(scenario, source)
     for name in scenario.variants:
         if not name.strip() or "," in name:
-            raise ScenarioError(f"{source}: variant name {name!r} must be non-empty and have "
+            raise UserError(f"{source}: variant name {name!r} must be non-empty and have "
                                 "no comma (--variants takes a comma-separated list)")
     return scenario
 
@@ -410,7 +410,7 @@ def read_scenario(path: str | Path | None = None, scenario_text: str = "") -> Sc
 def validate_scenario(s: Scenario, source: str = "scenario") -> None:
     """Range checks of every number a user sets: each dataclass of the scenario validates its
     own fields (`validate(source, where)`, `where` its dotted path), the scenario last with
-    the checks that span several fields. Raises ScenarioError naming the field."""
+    the checks that span several fields. Raises UserError naming the field."""
 
     def walk(node, where: str) -> None:
         for field in dc.fields(node):

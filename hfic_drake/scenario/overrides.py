@@ -13,7 +13,7 @@ import dataclasses as dc
 import re
 import typing
 
-from .schema import Scenario, ScenarioError
+from .schema import Scenario, UserError
 
 from .loader import validate_scenario
 
@@ -36,7 +36,7 @@ def _describe(obj) -> str:
 
 
 def _convert(value, declared, path: str, source: str):
-    """`value` as the field's type (an int is a valid float); ScenarioError otherwise."""
+    """`value` as the field's type (an int is a valid float); UserError otherwise."""
     if declared is bool:
         if isinstance(value, bool):
             return value
@@ -51,10 +51,10 @@ def _convert(value, declared, path: str, source: str):
         if isinstance(value, str):
             return value
     else:
-        raise ScenarioError(f"{source}: '{path}' is not a scalar field (it holds a "
+        raise UserError(f"{source}: '{path}' is not a scalar field (it holds a "
                             f"{getattr(declared, '__name__', declared)}); name one of its "
                             "fields")
-    raise ScenarioError(f"{source}: '{path}' takes a {declared.__name__}, got {value!r}")
+    raise UserError(f"{source}: '{path}' takes a {declared.__name__}, got {value!r}")
 
 
 def _set_field(scenario: Scenario, path: str, value, source: str = "overrides") -> None:
@@ -66,12 +66,12 @@ def _set_field(scenario: Scenario, path: str, value, source: str = "overrides") 
     for depth, segment in enumerate(segments):
         match = _SEGMENT.match(segment)
         if match is None:
-            raise ScenarioError(f"{source}: '{path}' is not a dotted field path "
+            raise UserError(f"{source}: '{path}' is not a dotted field path "
                                 "(e.g. controller.kp or path.amplitude_uv[0])")
         name, index = match.group(1), match.group(2)
         where = ".".join(walked) or "the scenario"
         if parent is None:
-            raise ScenarioError(f"{source}: '{path}': '{where}' is null in this scenario, "
+            raise UserError(f"{source}: '{path}': '{where}' is null in this scenario, "
                                 "so it has no fields to set")
         fields = _fields(parent)
         if name not in fields:
@@ -79,7 +79,7 @@ def _set_field(scenario: Scenario, path: str, value, source: str = "overrides") 
                       if name in {f.name for f in dc.fields(c)}]
             hint = (f"; '{name}' is a field of " + ", ".join(f"!{o}" for o in owners)
                     if owners else "")
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: unknown key '{path}': '{where}' is {_describe(parent)}, which "
                 f"takes: {', '.join(fields)}{hint}")
         declared = fields[name]
@@ -88,17 +88,17 @@ def _set_field(scenario: Scenario, path: str, value, source: str = "overrides") 
         if index is not None:
             items = getattr(parent, name)
             if typing.get_origin(declared) is not list:
-                raise ScenarioError(f"{source}: '{path}': '{name}' is not a list")
+                raise UserError(f"{source}: '{path}': '{name}' is not a list")
             if int(index) >= len(items):
-                raise ScenarioError(f"{source}: '{path}': '{name}' has {len(items)} "
+                raise UserError(f"{source}: '{path}': '{name}' has {len(items)} "
                                     f"elements (indices 0 to {len(items) - 1})")
             if not last:
-                raise ScenarioError(f"{source}: '{path}': a list element has no fields")
+                raise UserError(f"{source}: '{path}': a list element has no fields")
             items[int(index)] = _convert(value, typing.get_args(declared)[0], path, source)
             return
         if last:
             if typing.get_origin(declared) is list:
-                raise ScenarioError(f"{source}: '{path}' is a list; set one element, e.g. "
+                raise UserError(f"{source}: '{path}' is a list; set one element, e.g. "
                                     f"'{path}[0]'")
             setattr(parent, name, _convert(value, declared, path, source))
             return
@@ -107,7 +107,7 @@ def _set_field(scenario: Scenario, path: str, value, source: str = "overrides") 
 
 def with_overrides(scenario: Scenario, overrides: dict, source: str = "overrides") -> Scenario:
     """A copy of `scenario` with each dotted path of `overrides` set to its value, validated
-    (ScenarioError names `source`, the path and what is allowed)."""
+    (UserError names `source`, the path and what is allowed)."""
     result = copy.deepcopy(scenario)
     for path, value in overrides.items():
         _set_field(result, path, value, source)
@@ -121,7 +121,7 @@ def get_field(scenario: Scenario, path: str):
     for segment in path.split("."):
         match = _SEGMENT.match(segment)
         if match is None or not hasattr(value, match.group(1)):
-            raise ScenarioError(f"'{path}' names no field of this scenario")
+            raise UserError(f"'{path}' names no field of this scenario")
         value = getattr(value, match.group(1))
         if match.group(2) is not None:
             value = value[int(match.group(2))]

@@ -16,7 +16,7 @@ read, write and check scenarios without building anything.
 
 Every field is declared with `param`: its default, unit, one line of meaning and, for a
 number, its allowed range (a bound may name a sibling field), or its choices. That one
-declaration is both what `check_declared` enforces (ScenarioError naming the field and the
+declaration is both what `check_declared` enforces (UserError naming the field and the
 allowed range) and what `hfic schema --markdown` prints as docs/scenario-reference.md.
 `scenario_loader.validate_scenario` walks the tree: `check_declared`, then each dataclass's
 `validate(source, where)` for what a range cannot say (list lengths, finite poses, checks
@@ -33,8 +33,10 @@ from pydrake.common.yaml import yaml_load_typed
 NUM_JOINTS = 7  # every arm of the schema: the laws have one null-space direction
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot be run; the message names the file, the field and what is allowed."""
+class UserError(ValueError):
+    """An error the user causes and can fix, before anything runs: a scenario's field, a flag,
+    a file or a folder. The message names where it is written (the file, the field, the flag)
+    and what is allowed; the command line prints it as one line, `hfic: error: ...`, exit 2."""
 
 
 # The simulated time of one run, for the scenario's `duration` and the --duration flag.
@@ -60,7 +62,7 @@ def _require(source: str, field: str, value: float, low: float, high: float,
              low_open: bool = False) -> None:
     error = range_error(field, value, low, high, low_open)
     if error:
-        raise ScenarioError(f"{source}: {error}")
+        raise UserError(f"{source}: {error}")
 
 
 def param(default=dc.MISSING, *, factory=dc.MISSING, meaning: str, unit: str = "",
@@ -95,19 +97,19 @@ def check_declared(node, source: str, where: str) -> None:
 
 def _require_choice(source: str, field: str, value: str, choices) -> None:
     if value not in choices:
-        raise ScenarioError(f"{source}: '{field}' = {value!r}; allowed: "
+        raise UserError(f"{source}: '{field}' = {value!r}; allowed: "
                             + ", ".join(repr(c) for c in choices))
 
 
 def _require_finite(source: str, field: str, values) -> None:
     for i, value in enumerate(values):
         if not math.isfinite(value):
-            raise ScenarioError(f"{source}: '{field}[{i}]' must be finite")
+            raise UserError(f"{source}: '{field}[{i}]' must be finite")
 
 
 def _require_length(source: str, field: str, values, n: int, what: str = "values") -> None:
     if len(values) != n:
-        raise ScenarioError(f"{source}: '{field}' needs {n} {what}")
+        raise UserError(f"{source}: '{field}' needs {n} {what}")
 
 
 def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
@@ -120,18 +122,18 @@ def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
 def _validate_pose(source: str, field: str, X: Transform) -> None:
     """A deterministic pose with finite values (programmatic scenarios skip the YAML walk)."""
     if X.base_frame not in (None, "world"):
-        raise ScenarioError(f"{source}: '{field}.base_frame' = {X.base_frame!r}: poses are in "
+        raise UserError(f"{source}: '{field}.base_frame' = {X.base_frame!r}: poses are in "
                             "the world frame")
     if not X.IsDeterministic():  # (GetDeterministicValue would abort the process)
-        raise ScenarioError(f"{source}: '{field}' is random; give a fixed pose")
+        raise UserError(f"{source}: '{field}' is random; give a fixed pose")
     rotation = X.rotation.value
     values = list(X.translation) + list(getattr(rotation, "deg", [])) + \
         [getattr(rotation, "angle_deg", 0.0)] + list(getattr(rotation, "axis", []))
     if not all(math.isfinite(v) for v in values):
-        raise ScenarioError(f"{source}: '{field}' has a value that is not finite: "
+        raise UserError(f"{source}: '{field}' has a value that is not finite: "
                             f"translation {list(X.translation)}, rotation {rotation}")
     if hasattr(rotation, "axis") and not any(rotation.axis):
-        raise ScenarioError(f"{source}: '{field}.rotation.axis' must not be zero")
+        raise UserError(f"{source}: '{field}.rotation.axis' must not be zero")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -397,13 +399,13 @@ class Approach:
         path starts."""
         a, b = self, self.activation
         if a.controller.normal_stiffness * a.depth <= b.threshold:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: '{where}.depth' ({a.depth} m) times "
                 f"'{where}.controller.normal_stiffness' ({a.controller.normal_stiffness} "
                 f"N/m) must exceed '{where}.activation.threshold' ({b.threshold} N), or "
                 "the force controller never takes over")
         if a.hold < b.dwell + b.blend_time:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: '{where}.hold' ({a.hold} s) must be at least "
                 f"'{where}.activation.dwell' + 'blend_time' ({b.dwell + b.blend_time} s), "
                 "so that the path starts under force control")
@@ -476,7 +478,7 @@ class Lissajous:
         for name in ("center_uv", "amplitude_uv", "frequency_ratio"):
             _require_length(source, f"{where}.{name}", getattr(self, name), 2)
         if not any(self.amplitude_uv):
-            raise ScenarioError(f"{source}: '{where}.amplitude_uv' must not be all zero")
+            raise UserError(f"{source}: '{where}.amplitude_uv' must not be all zero")
 
 
 @dc.dataclass
@@ -530,11 +532,11 @@ class ForceSteps:
 
     def validate(self, source: str, where: str) -> None:
         if len(self.values) != len(self.times) + 1:
-            raise ScenarioError(f"{source}: '{where}' needs one more value than times, got "
+            raise UserError(f"{source}: '{where}' needs one more value than times, got "
                                 f"{len(self.values)} values and {len(self.times)} times")
         if any(b - a < self.ramp_time for a, b in zip(self.times, self.times[1:])) or \
                 any(t < 0.0 for t in self.times):
-            raise ScenarioError(f"{source}: '{where}.times' must be >= 0 and at least "
+            raise UserError(f"{source}: '{where}.times' must be >= 0 and at least "
                                 f"ramp_time ({self.ramp_time} s) apart, got {self.times}")
 
     def highest(self) -> float:
@@ -606,7 +608,7 @@ class Sensing:
     def validate(self, source: str, where: str) -> None:
         if (self.position_noise_std or self.velocity_noise_std or self.torque_noise_std) and \
                 not self.measurement_delay:
-            raise ScenarioError(f"{source}: sensing noise needs '{where}.measurement_delay: "
+            raise UserError(f"{source}: sensing noise needs '{where}.measurement_delay: "
                                 "true' (the noise is added by the sampling sensors)")
 
 
@@ -676,14 +678,14 @@ class FlexibleJointParameters:
                 self.vector(name)
         try:
             check_declared(self, "FlexibleJointParameters", "")
-        except ScenarioError as e:
+        except UserError as e:
             raise ValueError(str(e)) from None
 
     def validate(self, source: str, where: str) -> None:
         try:
             self.check()
         except ValueError as e:
-            raise ScenarioError(f"{source}: '{where}': {e}") from None
+            raise UserError(f"{source}: '{where}': {e}") from None
 
 
 @dc.dataclass
@@ -750,7 +752,7 @@ class _ArmEntry:
 
     def validate(self, source: str, where: str) -> None:
         if len(self.q0_deg) != NUM_JOINTS:
-            raise ScenarioError(f"{source}: '{where}.q0_deg' needs {NUM_JOINTS} joint angles, "
+            raise UserError(f"{source}: '{where}.q0_deg' needs {NUM_JOINTS} joint angles, "
                                 f"got {len(self.q0_deg)}")
 
 
@@ -925,7 +927,7 @@ class Scenario:
         """The checks that span several fields."""
         ratio = self.torque_loop_rate / self.controller_rate
         if abs(ratio - round(ratio)) > 1e-9:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: 'torque_loop_rate' ({self.torque_loop_rate}) must be an integer "
                 f"multiple of 'controller_rate' ({self.controller_rate})")
         if isinstance(torque_loop_of(self), FlexibleJoint):  # (B_theta / B divides the law)
@@ -941,7 +943,7 @@ class Scenario:
         coulomb, _ = self.robot.joint_friction.torques()
         if np.any(coulomb > 0.0) and self.plant_config.discrete_contact_approximation not in \
                 SAP_APPROXIMATIONS:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: 'robot.joint_friction.coulomb' needs a SAP solver (its stiction is "
                 "a SAP constraint): 'plant_config.discrete_contact_approximation' must be one "
                 f"of {', '.join(repr(a) for a in SAP_APPROXIMATIONS)}, got "
@@ -950,7 +952,7 @@ class Scenario:
             self.approach.validate_hand_over(source, "approach")
         highest = self.desired_force.highest()
         if not highest < self.safety.max_contact_force:
-            raise ScenarioError(f"{source}: 'safety.max_contact_force' "
+            raise UserError(f"{source}: 'safety.max_contact_force' "
                                 f"({self.safety.max_contact_force} N) must exceed the desired "
                                 f"force ({highest} N)")
 

@@ -23,7 +23,7 @@ def _plan_trajectory(scenario, dynamics, surface):
     try:
         path = make_path(scenario.path, surface, scenario.speed_scale)
     except ValueError as e:
-        raise sc.ScenarioError(str(e)) from None
+        raise sc.UserError(str(e)) from None
     approach = scenario.approach
     if approach is None:
         trajectory = DesiredTrajectory(surface, path,
@@ -44,7 +44,7 @@ def _plan_trajectory(scenario, dynamics, surface):
             q = solve_tcp_pose(dynamics, context, p, R, q)
         except (UnreachableError, FloatingPointError) as e:  # (an orientation error of pi)
             seed = "robot.arm.q0_deg" if i == 0 else "the previous path point's"
-            raise sc.ScenarioError(
+            raise sc.UserError(
                 f"'path' at t = {t:.3f} s: {e}, seeded from {seed} configuration; move "
                 "'surface.X_WS' or the path, or change 'robot.arm.q0_deg'") from None
         if i == 0:

@@ -6,7 +6,7 @@ q0 is within the joint limits, the surface tag matches the surface model's geome
 surface's pose suits the arm (a plane faces up: `SurfaceGeometry.pose_problem`), the path
 stays where its geometry allows (inside the table's top, between the cylinder's ends, on the
 sphere's upper half: `SurfaceGeometry.path_exits`), and the null-space joint keeps J_bar (9)
-regular at q0. Every failure is a ScenarioError naming the source, the field and what is
+regular at q0. Every failure is a UserError naming the source, the field and what is
 allowed.
 
 The parsed models are cached per URL: a compare or a fuzz test checks many variants.
@@ -46,10 +46,10 @@ def _resolve(field: str, url: str, source: str) -> None:
     try:
         path = Path(package_map.ResolveUrl(url))
     except Exception as e:  # Drake raises RuntimeError with its own wording
-        raise sc.ScenarioError(f"{source}: '{field}' = {url!r} does not resolve: {e}") \
+        raise sc.UserError(f"{source}: '{field}' = {url!r} does not resolve: {e}") \
             from None
     if not path.is_file():
-        raise sc.ScenarioError(f"{source}: '{field}' = {url!r}: no such file {path}")
+        raise sc.UserError(f"{source}: '{field}' = {url!r}: no such file {path}")
 
 
 @functools.lru_cache(maxsize=8)
@@ -90,13 +90,13 @@ def _models(s: sc.Scenario, source: str):
         dynamics, limits = _arm(type(arm), arm.model, arm.base_frame, arm.flange_frame,
                                 arm.tool_mount_deg, robot.tool_model)
     except (RuntimeError, ValueError) as e:
-        raise sc.ScenarioError(f"{source}: 'robot.arm' / 'robot.tool_model' "
+        raise sc.UserError(f"{source}: 'robot.arm' / 'robot.tool_model' "
                                f"({arm.model}, {robot.tool_model}) do not make the "
                                f"arm with its tool: {e}") from None
     try:
         shape, X_BG, top = _surface_geometry(s.surface.model)
     except (RuntimeError, ValueError) as e:
-        raise sc.ScenarioError(f"{source}: 'surface.model' = {s.surface.model!r} is not a "
+        raise sc.UserError(f"{source}: 'surface.model' = {s.surface.model!r} is not a "
                                f"surface model (one link with a collision geometry named "
                                f"'surface'): {e}") from None
     return dynamics, limits, shape, X_BG, top
@@ -106,7 +106,7 @@ def _check_plant_config(s: sc.Scenario, source: str) -> None:
     try:
         AddMultibodyPlant(drake_plant_config(s), DiagramBuilder())
     except RuntimeError as e:
-        raise sc.ScenarioError(f"{source}: 'plant_config': {e}") from None
+        raise sc.UserError(f"{source}: 'plant_config': {e}") from None
 
 
 def _check_q0(s: sc.Scenario, limits: dict, source: str) -> np.ndarray:
@@ -115,7 +115,7 @@ def _check_q0(s: sc.Scenario, limits: dict, source: str) -> np.ndarray:
     lower, upper = np.rad2deg(limits["position_lower"]), np.rad2deg(limits["position_upper"])
     for i, q in enumerate(arm.q0_deg):
         if not lower[i] <= q <= upper[i]:
-            raise sc.ScenarioError(
+            raise sc.UserError(
                 f"{source}: 'robot.arm.q0_deg[{i}]' = {q} deg is beyond joint {i + 1}'s "
                 f"limits; allowed [{lower[i]:.1f}, {upper[i]:.1f}] deg (from {arm.model})")
     return q0
@@ -127,7 +127,7 @@ def _surface(s: sc.Scenario, shape, X_BG, top, source: str):
     if not isinstance(shape, _SHAPES[type(spec)]):
         fits = [t.__name__ for t, kind in _SHAPES.items() if isinstance(shape, kind)]
         shapes = [name for kind in _SHAPES for name in kind.SHAPES]
-        raise sc.ScenarioError(
+        raise sc.UserError(
             f"{source}: 'surface' is !{tag} but the 'surface' geometry of {spec.model} is a "
             f"{type(shape).__name__}; " + (f"write !{fits[0]}" if fits else
                                             "use a model with a " + ", ".join(shapes)))
@@ -135,7 +135,7 @@ def _surface(s: sc.Scenario, shape, X_BG, top, source: str):
     surface = surface_from_shape(shape, X_WB @ X_BG, X_WB.rotation().matrix(), top)
     problem = surface.pose_problem()
     if problem:
-        raise sc.ScenarioError(f"{source}: 'surface.X_WS' {problem}")
+        raise sc.UserError(f"{source}: 'surface.X_WS' {problem}")
     return surface
 
 
@@ -145,12 +145,12 @@ def _check_path(s: sc.Scenario, surface, source: str) -> None:
     try:
         path = make_path(s.path, surface, s.speed_scale)
     except ValueError as e:
-        raise sc.ScenarioError(f"{source}: {e}") from None
+        raise sc.UserError(f"{source}: {e}") from None
     times = np.linspace(0.0, path.duration, _PATH_SAMPLES if path.duration > 0 else 1)
     uv = np.array([path.uv(t) for t in times])
     i = surface.path_exits(uv)
     if i is not None:
-        raise sc.ScenarioError(
+        raise sc.UserError(
             f"{source}: 'path' leaves the surface: at t = {times[i]:.3f} s into the path it "
             f"is at (u, v) = ({uv[i, 0]:.4f}, {uv[i, 1]:.4f}); allowed {surface.extent()}")
 
@@ -163,7 +163,7 @@ def _check_nullspace(s: sc.Scenario, dynamics: ArmDynamics, surface, q0: np.ndar
     # J_y = W J with W orthogonal (task_space.task_frame_map): cond(J_y) = cond(J).
     condition = np.linalg.cond(terms.J)
     if condition > s.max_jbar_condition:  # (also a bad seed of the inverse kinematics)
-        raise sc.ScenarioError(
+        raise sc.UserError(
             f"{source}: 'robot.arm.q0_deg' = {s.robot.arm.q0_deg} is a kinematic singularity "
             f"(cond(J) = {condition:.3g} > max_jbar_condition = "
             f"{s.max_jbar_condition:.3g}), e.g. a stretched arm; bend the elbow (joint 4)")
@@ -173,7 +173,7 @@ def _check_nullspace(s: sc.Scenario, dynamics: ArmDynamics, surface, q0: np.ndar
         return
     if ts.condition <= s.max_jbar_condition:
         return
-    raise sc.ScenarioError(
+    raise sc.UserError(
         f"{source}: 'robot.arm.nullspace_joint' = {joint} does not move in the arm's "
         f"self-motion at q0: cond(J_bar) = {ts.condition:.3g} > max_jbar_condition = "
         f"{s.max_jbar_condition:.3g}; choose a joint that does (the entry's default "

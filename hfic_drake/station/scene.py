@@ -47,7 +47,7 @@ def _pad_geometry_id(plant, scene_graph, tool):
     spheres = [g for g in plant.GetCollisionGeometriesForBody(tool)
                if isinstance(inspector.GetShape(g), Sphere)]
     if len(spheres) != 1:
-        raise sc.ScenarioError(f"robot.tool_model: needs exactly one sphere collision "
+        raise sc.UserError(f"robot.tool_model: needs exactly one sphere collision "
                                f"geometry (the pad), got {len(spheres)}")
     return spheres[0]
 

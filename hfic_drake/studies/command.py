@@ -23,7 +23,7 @@ that it matches them, so the numbers in it cannot drift from what the commands p
 import argparse
 import sys
 
-from ..scenario.schema import ScenarioError
+from ..scenario.schema import UserError
 from .catalog import COMMAND, DOCUMENT, README, RESULTS, RUNNABLE
 
 EXIT_INTERRUPTED = 130  # as every hfic command (cli.EXIT_INTERRUPTED)
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
 
     only = None if args.only is None else [n.strip() for n in args.only.split(",")]
     if only is not None and not set(only) <= set(RUNNABLE):
-        raise ScenarioError(f"--only: unknown {sorted(set(only) - set(RUNNABLE))}; known: "
+        raise UserError(f"--only: unknown {sorted(set(only) - set(RUNNABLE))}; known: "
                             f"{sorted(set(RUNNABLE))}")
     try:
         if args.tune:

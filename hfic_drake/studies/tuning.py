@@ -9,7 +9,7 @@ import numpy as np
 from ..runs.compare import variant_scenario
 from ..scenario.overrides import get_field
 from ..scenario.resources import diagrams_dir
-from ..scenario.schema import ScenarioError
+from ..scenario.schema import UserError
 from ..station.preflight import load_scenario
 from .catalog import RESULTS, TUNING, TUNING_METRIC
 
@@ -64,7 +64,7 @@ def widened_grid(name: str, grid: dict[str, list[float]], chosen: dict[str, floa
                 continue
             try:
                 variant_scenario(base, variant, {path: step})
-            except ScenarioError:
+            except UserError:
                 continue  # the validator's range limit
             wider[path] = sorted(wider[path] + [step])
     return wider
