@@ -39,8 +39,9 @@ from .analysis.report import format_comparison, format_summary
 from .control.robot_model import SingularityError
 from .runs.executor import TasksInterrupted
 from .scenario.loader import dump_scenario
-from .scenario.resources import diagrams_dir
-from .scenario.schema import DURATION_RANGE, SPEED_SCALE_RANGE, ScenarioError, range_error
+from .scenario.resources import diagrams_dir, resolve_file
+from .scenario.schema import (DURATION_RANGE, NAMED_ARMS, SPEED_SCALE_RANGE, ArmFromFile,
+                              ScenarioError, range_error)
 from .station import interrupts
 from .station.preflight import load_scenario
 from .station.results import StopKind, scenario_hash
@@ -63,6 +64,26 @@ def _noted(message: str, after: float = 1.0):
         yield timer.cancel
     finally:
         timer.cancel()
+
+
+def _compile_note(where: str = "") -> float | None:
+    """Says on stderr, before the first build after an install or an update, that the
+    control laws are compiled now, once (numba; station/kernels.py); returns when that
+    began, or None when they are cached and nothing was said."""
+    from .station.kernels import kernels_cached
+
+    if kernels_cached():
+        return None
+    print(f"compiling the control laws{where} (numba, once after an install or an update: "
+          "later runs load them from its cache; about a minute on a free core) ...",
+          file=sys.stderr, flush=True)
+    return time.perf_counter()
+
+
+def _compiled(since: float | None) -> None:
+    if since is not None:
+        print(f"compiled the control laws in {time.perf_counter() - since:.0f} s",
+              file=sys.stderr, flush=True)
 
 
 def _check_flag(flag: str, value, low, high, low_open=False) -> None:
@@ -113,11 +134,28 @@ def _load(args):
         _check_flag("--meshcat-port", args.meshcat_port, 0, 65535)
     if getattr(args, "duration", None) is not None:
         _check_flag("--duration", args.duration, *DURATION_RANGE, True)
+    path = _scenario_file(args.scenario)
     with _noted(f"loading and checking {args.scenario}"):
-        scenario = load_scenario(args.scenario, args.scenario_text)
+        scenario = load_scenario(path, args.scenario_text)
     if getattr(args, "duration", None) is not None:
         scenario.duration = args.duration
     return scenario
+
+
+def _scenario_file(name: str, kind: str = "scenario") -> Path:
+    """The file a SCENARIO (or SWEEP_FILE) argument means: a file of that name, else the
+    shipped one it names (`hfic list`)."""
+    path = resolve_file(name, kind)
+    if not path.exists():
+        raise ScenarioError(f"{name}: no such {kind} file, nor a shipped {kind} of that name "
+                            "(hfic list names them)")
+    return path
+
+
+def _arm_label(scenario) -> str:
+    arm = scenario.robot.arm
+    return f"the arm of {arm.model}" if isinstance(arm, ArmFromFile) else \
+        f"the {type(arm).__name__}"
 
 
 def _source(args) -> str:
@@ -187,6 +225,7 @@ def _compare(args) -> int:
         _check_output("--html", Path(args.html) / f"{name}.html", overwrite=args.overwrite)
     try:
         with _parallel(args, in_process=bool(args.html)) as (client, stop):  # Meshcat: here
+            _compile_note("" if client is None else " in each worker")
             runs = compare(scenario, names, html_dir=args.html, client=client, stop=stop,
                            title=stem)
     except ScenarioError as e:  # from the builder: blame the source
@@ -196,7 +235,7 @@ def _compare(args) -> int:
                     "stop_reason": results[name].stop_reason}
              for name, (_, metrics) in runs.items()}
     first = results[names[0]]
-    print(f"{stem} on the {type(scenario.robot.arm).__name__}: path phase "
+    print(f"{stem} on {_arm_label(scenario)}: path phase "
           f"{first.path_start_time:.3f} ... {first.path_end_time:.3f} s")
     if first.t[-1] < first.path_start_time:
         print(f"note: the runs end at {first.t[-1]:.3f} s, before the path begins: the "
@@ -253,6 +292,7 @@ def _speed_limit(args) -> int:
     figure = Path(args.out) / f"{stem}_speed_curves_{run_hash}.png"
     _check_output("--out", figure, overwrite=args.overwrite)
     with _parallel(args) as (client, stop):
+        _compile_note("" if client is None else " in each worker")
         curves = speed_curves(scenario, names, scales, client=client, stop=stop)
     print(format_speed_curves(curves))
     out = save_speed_curves(curves, f"{stem}: speed curves", figure, args.json, faster, slower)
@@ -309,7 +349,8 @@ def _sweep(args) -> int:
         raise ScenarioError(f"--run-timeout must be positive, got {args.run_timeout}")
     if args.duration is not None and not args.duration > 0:
         raise ScenarioError(f"--duration must be positive, got {args.duration}")
-    sweep = load_sweep(args.paths[0], args.duration)  # every point checked before any run
+    # Every point is checked before any run.
+    sweep = load_sweep(_scenario_file(args.paths[0], "sweep"), args.duration)
     if args.best not in sweep.metrics:
         raise ScenarioError(f"--best: '{args.best}' is not among the sweep's metrics: "
                             + ", ".join(sweep.metrics))
@@ -326,6 +367,7 @@ def _sweep(args) -> int:
           f"{len(sweep.points) // len(variants)} points) into {out}", flush=True)
     try:
         with _parallel(args) as (client, stop):
+            _compile_note(" in each worker")
             status = run_sweep(sweep, out, client, args.run_timeout, stop)
             if status.interrupted:
                 raise TasksInterrupted()
@@ -408,8 +450,67 @@ def _schema(args) -> int:
     else:
         from .scenario.reference import default_yaml
 
-        print(default_yaml(), end="")
+        print(default_yaml(_STARTING_ARMS[args.arm]), end="")
     return 0
+
+
+# `hfic schema --arm NAME`: the shipped arms (an !ArmFromFile needs a model to start from).
+_STARTING_ARMS = {cls.__name__.lower(): cls for cls in NAMED_ARMS}
+
+
+def _list(args) -> int:
+    from .scenario.resources import description, shipped
+
+    for kind, how in (("scenario", "hfic run NAME, hfic compare NAME"),
+                      ("sweep", "hfic sweep NAME")):
+        files = shipped(kind)
+        width = max(map(len, files))
+        print(f"shipped {kind}s ({how}; from any folder):")
+        for name, path in files.items():
+            print(f"  {name:<{width}}  {description(path)}")
+    return 0
+
+
+def _check(args) -> int:
+    """Every check a run makes before it simulates, for the scenario and each variant (or
+    the one of --variant): the loader's, the model files', the builder's (the inverse
+    kinematics along the path); `--print` writes the effective scenario."""
+    from .runs.compare import variant_scenario
+    from .scenario.reference import scenario_yaml
+    from .station.builder import build_diagram
+
+    scenario = _load(args)
+    if args.variant is not None and args.variant not in scenario.variants:
+        raise ScenarioError(f"--variant: unknown '{args.variant}'; the scenario has: "
+                            + ", ".join(scenario.variants))
+    runs = {args.variant: variant_scenario(scenario, args.variant)} if args.variant else \
+        {"": scenario, **{n: variant_scenario(scenario, n) for n in scenario.variants}}
+    report = sys.stderr if args.print else sys.stdout  # (--print: stdout is the YAML)
+    compiling = _compile_note()
+    for name, run in runs.items():
+        what = f"variant '{name}'" if name else "the scenario"
+        with _noted(f"building the diagram of {what}"):
+            try:
+                build_diagram(run)
+            except ScenarioError as e:
+                raise ScenarioError(f"{_source(args)}" + (f": variants.{name}" if name else "")
+                                    + f": {e}") from None
+        _compiled(compiling)
+        compiling = None
+        print(f"ok: {what} ({type(run.controller).__name__} on {_arm_label(run)}, "
+              f"{type(run.surface).__name__}, {type(run.path).__name__} path, "
+              f"{run.duration:g} s): every pre-run check passed, the path is reachable",
+              file=report)
+    if args.print:
+        print(scenario_yaml(runs[args.variant or ""]), end="")
+    return 0
+
+
+def _version() -> str:
+    import importlib.metadata
+
+    return (f"hfic {importlib.metadata.version('hfic_drake')} (Drake "
+            f"{importlib.metadata.version('drake')}, Python {sys.version.split()[0]})")
 
 
 def _add_scenario_arguments(parser):
@@ -439,14 +540,18 @@ def _run(args) -> int:
 
     def built(station):
         built_note()
+        _compiled(compiling)
         if args.graphviz:
             _write(args.graphviz, station.diagram.GetGraphvizString(max_depth=2))
             print(f"wrote the diagram's Graphviz to {args.graphviz}")
-        print(f"simulating {args.scenario} on the {type(scenario.robot.arm).__name__} for "
+        print(f"simulating {args.scenario} on {_arm_label(scenario)} for "
               f"{scenario.duration:.3f} s ...", flush=True)
 
     try:
+        compiling = _compile_note()
         with _noted("building the diagram") as built_note:
+            if compiling is not None:
+                built_note()  # (said already)
             result = simulate(scenario, meshcat=meshcat, html=args.html, live=args.meshcat,
                               on_built=built, title=f"{Path(args.scenario).stem}: "
                               f"{_controller_label(scenario)}")
@@ -521,6 +626,7 @@ def main(argv=None) -> int:
         prog="hfic", description="Hybrid force-impedance control (Iskandar et al. 2023) "
         "in Drake: simulate scenarios of an LWR IV+ or a Panda polishing flat and curved "
         "surfaces.")
+    parser.add_argument("--version", action="version", version=_version())
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="simulate one scenario and summarize it")
     _add_scenario_arguments(run)
@@ -605,7 +711,22 @@ def main(argv=None) -> int:
         "every field: docs/scenario-reference.md")
     schema.add_argument("--markdown", action="store_true",
                         help="the field reference (type, default, unit, range, meaning)")
+    schema.add_argument("--arm", default="lwr4plus", choices=list(_STARTING_ARMS),
+                        help="the arm of the starting file (default: lwr4plus)")
     schema.set_defaults(func=_schema)
+    check = commands.add_parser(
+        "check", help="every check a run makes before simulating (the path's reachability "
+        "included), for the scenario and each variant; exit 0 or the one-line error")
+    _add_scenario_arguments(check)
+    check.add_argument("--variant", default=None,
+                       help="check (and --print) this variant only")
+    check.add_argument("--print", action="store_true",
+                       help="write the effective scenario (file, --scenario-text, --duration, "
+                       "--variant) as YAML that loads back")
+    check.set_defaults(func=_check, out=None, json=None, overwrite=False)
+    listing = commands.add_parser("list", help="the shipped scenarios and sweeps, a line each "
+                                  "(run them by name from any folder)")
+    listing.set_defaults(func=_list)
     args = parser.parse_args(argv)
     try:
         with interrupts.handled():

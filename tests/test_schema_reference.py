@@ -36,7 +36,8 @@ def test_every_declared_range_is_enforced_by_the_loader():
                 continue
             node = cls()
             value = getattr(node, f.name)
-            setattr(node, f.name, [bounds[1] * 2 + 1] * len(value) if isinstance(value, list)
+            setattr(node, f.name, [bounds[1] * 2 + 1] * max(1, len(value))  # (q0: [] or 7)
+                    if isinstance(value, list)
                     else type(value)(bounds[1] * 2 + 1) if value is not None
                     else bounds[1] * 2 + 1)
             try:

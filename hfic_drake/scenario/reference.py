@@ -70,24 +70,52 @@ def _omitted_tags(node, where: str = "") -> dict[str, str]:
     return tags
 
 
-def default_yaml() -> str:
-    """The default scenario as YAML that `load_scenario` reads back: every field, every
-    tag written (`hfic schema`)."""
+# Heads `hfic schema`: what a retag does.
+ARM_NOTE = """\
+# An arm entry (robot.arm) holds its arm's model, frames, tool mount, q0, null-space joint
+# and torque loop: only what differs from the entry's own is written, so another tag is
+# another arm (!Lwr4Plus {}, !Panda {}; a model of your own: !ArmFromFile, docs/scenarios.md).
+"""
+
+
+def scenario_yaml(scenario: sc.Scenario | None = None) -> str:
+    """`scenario` (default: the defaults) as YAML that `load_scenario` reads back: every
+    field and every tag written, except the fields of the arm entry that equal the entry's
+    own (`hfic schema`, `hfic check --print`)."""
     from .loader import dump_scenario
 
-    scenario = sc.Scenario()
+    scenario = sc.Scenario() if scenario is None else scenario
     tags = _omitted_tags(scenario)
-    lines, keys = [], []  # keys: (indent, key) of the enclosing mappings
+    arm = scenario.robot.arm
+    own = type(arm)()
+    same = {f.name for f in dc.fields(arm) if getattr(arm, f.name) == getattr(own, f.name)}
+    lines, keys, skipping = [], [], None  # keys: (indent, key) of the enclosing mappings
     for line in dump_scenario(scenario).splitlines():
         indent = len(line) - len(line.lstrip(" "))
+        if skipping is not None and indent > skipping:
+            continue  # (inside a field left out)
+        skipping = None
         key, colon, rest = line.strip().partition(":")
         if colon and not key.startswith("- "):
             keys = [k for k in keys if k[0] < indent] + [(indent, key)]
-            tag = tags.get(".".join(k for _, k in keys))
+            path = ".".join(k for _, k in keys)
+            if path.startswith("robot.arm.") and path.count(".") == 2 and key in same:
+                skipping = indent
+                continue
+            tag = tags.get(path)
             if tag is not None:
                 line = f"{' ' * indent}{key}: !{tag}{rest}"
+            if path == "robot.arm" and same == {f.name for f in dc.fields(arm)}:
+                line += " {}"
         lines.append(line)
     return "\n".join(lines) + "\n"
+
+
+def default_yaml(arm: type | None = None) -> str:
+    """The default scenario (with the arm entry `arm`, default the default's) as a starting
+    file (`hfic schema [--arm NAME]`)."""
+    scenario = sc.Scenario() if arm is None else sc.Scenario(robot=sc.Robot(arm=arm()))
+    return ARM_NOTE + scenario_yaml(scenario)
 
 
 def undocumented() -> list[str]:
@@ -119,7 +147,7 @@ def _default(f) -> str:
     if value is None:
         return "null"
     if isinstance(value, Transform):
-        return f"translation {list(value.translation)}"
+        return f"translation {[float(x) for x in value.translation]}"
     if dc.is_dataclass(value):
         return f"!{type(value).__name__}" if _tagged(f.type) else "(its defaults)"
     if isinstance(value, bool):

@@ -731,6 +731,22 @@ class _ArmEntry:
         if len(self.q0_deg) != NUM_JOINTS:
             raise ScenarioError(f"{source}: '{where}.q0_deg' needs {NUM_JOINTS} joint angles, "
                                 f"got {len(self.q0_deg)}")
+        # A named arm's entry refuses another named arm's model and frames (a file dumped
+        # with one arm and retagged would otherwise simulate the first arm under the
+        # second's name); a model of one's own is an !ArmFromFile.
+        others = [a for a in NAMED_ARMS if a is not type(self)] if type(self) in NAMED_ARMS \
+            else []
+        for other in others:
+            theirs = other()
+            foreign = [f for f in ("model", "base_frame", "flange_frame")
+                       if getattr(self, f) == getattr(theirs, f)]
+            if foreign:
+                raise ScenarioError(
+                    f"{source}: '{where}' is !{type(self).__name__} but its "
+                    f"{foreign[0]} {getattr(self, foreign[0])!r} is !{other.__name__}'s; write "
+                    f"!{type(self).__name__} {{}} for the {type(self).__name__}'s own model, "
+                    f"frames, q0 and drives, !{other.__name__} {{}} for the {other.__name__}, "
+                    "or !ArmFromFile {...} for a model of your own")
 
 
 @dc.dataclass
@@ -770,15 +786,44 @@ class Panda(_ArmEntry):
         IdealTorque, "no drive parameters (joint stiffness, motor inertia) are published")
 
 
-Arm = Lwr4Plus | Panda
+@dc.dataclass
+class ArmFromFile(_ArmEntry):
+    """An arm of one's own: any 7-joint model file with an actuator per joint, its frames,
+    q0, null-space joint and torque loop, each written out (nothing is taken from a named
+    arm). Its joint limits are the model file's."""
+
+    model: str = param("", note="required", meaning="the arm's model file (SDFormat/URDF, "
+                       "package:// URL or a path)")
+    base_frame: str = param("", note="required",
+                            meaning="the model's frame welded to the world origin")
+    flange_frame: str = param("", note="required", meaning="the model's frame the tool is "
+                              "welded to (tool_body on it)")
+    tool_mount_deg: float = _tool_mount(0.0)
+    q0_deg: list[float] = _q0([])
+    nullspace_joint: int = _nullspace_joint(3)
+    torque_loop: TorqueLoop = _arm_torque_loop(
+        IdealTorque, "ideal unless given (a model file carries no drive parameters)")
+
+    def validate(self, source: str, where: str) -> None:
+        for name in ("model", "base_frame", "flange_frame"):
+            if not getattr(self, name):
+                raise ScenarioError(f"{source}: '{where}.{name}' is required for "
+                                    "!ArmFromFile (an arm of one's own names its model and "
+                                    "frames)")
+        super().validate(source, where)
+
+
+NAMED_ARMS = (Lwr4Plus, Panda)  # the shipped arms, whose entries hold their own models
+Arm = Lwr4Plus | Panda | ArmFromFile
 
 
 @dc.dataclass
 class Robot:
     """The arm, its tool and pad, and the joints' friction."""
 
-    arm: Arm = param(factory=Lwr4Plus, meaning="which arm (!Lwr4Plus, !Panda): its model, "
-                     "frames, q0, null-space joint and torque loop")
+    arm: Arm = param(factory=Lwr4Plus, meaning="which arm (!Lwr4Plus, !Panda, or "
+                     "!ArmFromFile: a model of one's own): its model, frames, q0, null-space "
+                     "joint and torque loop")
     tool_model: str = param("package://hfic_drake/polishing_tool.sdf",
                             meaning="the tool's model file, welded to the flange; has the pad "
                             "sphere")

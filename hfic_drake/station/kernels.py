@@ -89,3 +89,19 @@ def load_kernels(dynamics: ArmDynamics, surface: SurfaceGeometry, nullspace_join
     observer.wrench_from_joint_torque(terms.J, qdot, 1e-3)
     if gc.get_freeze_count() == 0:
         gc.freeze()
+
+
+def kernels_cached() -> bool:
+    """Whether numba's cache holds every kernel for the sources as they are: false after
+    an install or an update, when the first `load_kernels` compiles them all (about a
+    minute on a free core, once; later processes load them in about a second). Read from
+    numba's cache index, whose stamp is the source file's; where that cannot be read it
+    answers true (nothing is announced)."""
+    from numba.core.registry import CPUDispatcher
+
+    try:
+        return all(bool(d._cache._cache_file._load_index())
+                   for module in MODULES for d in vars(module).values()
+                   if isinstance(d, CPUDispatcher))
+    except (AttributeError, OSError):  # (numba's private layout changed)
+        return True
