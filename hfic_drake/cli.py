@@ -337,12 +337,7 @@ def _add_overwrite_argument(parser):
 
 
 def _sweep(args) -> int:
-    if args.paths[0] == "plot":
-        return _sweep_plot(args)
     from .runs.sweep import SweepResult, VALIDITY_METRICS, best_points, load_sweep, run_sweep
-
-    if len(args.paths) != 1:
-        raise ScenarioError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers must be at least 1, got {args.workers}")
     if args.run_timeout is not None and not args.run_timeout > 0:
@@ -350,20 +345,21 @@ def _sweep(args) -> int:
     if args.duration is not None and not args.duration > 0:
         raise ScenarioError(f"--duration must be positive, got {args.duration}")
     # Every point is checked before any run.
-    sweep = load_sweep(_scenario_file(args.paths[0], "sweep"), args.duration)
+    sweep = load_sweep(_scenario_file(args.sweep_file, "sweep"), args.duration)
     if args.best not in sweep.metrics:
         raise ScenarioError(f"--best: '{args.best}' is not among the sweep's metrics: "
                             + ", ".join(sweep.metrics))
     missing = [m for m in VALIDITY_METRICS if m not in sweep.metrics]
-    if args.valid_only and missing:
-        raise ScenarioError(f"--valid-only needs the sweep's metrics to include {missing}")
+    if missing and not args.all_runs:
+        raise ScenarioError(f"{args.sweep_file}: 'metrics' must include {missing}, which judge "
+                            "a run valid (or rank every finished run: --all-runs)")
     # The default folder is named by the sweep's runs: the identical sweep resumes there.
     out = Path(args.out) if args.out else Path("out") / "sweeps" / (
-        f"{Path(args.paths[0]).stem}_{scenario_hash(*(p.key for p in sweep.points))}")
+        f"{Path(args.sweep_file).stem}_{scenario_hash(*(p.key for p in sweep.points))}")
     if args.resume and not (out / "runs").is_dir():
         raise ScenarioError(f"--resume: {out} holds no runs to resume")
     variants = list(dict.fromkeys(p.variant for p in sweep.points))
-    print(f"{args.paths[0]}: {len(sweep.points)} runs ({len(variants)} variants x "
+    print(f"{args.sweep_file}: {len(sweep.points)} runs ({len(variants)} variants x "
           f"{len(sweep.points) // len(variants)} points) into {out}", flush=True)
     try:
         with _parallel(args) as (client, stop):
@@ -384,8 +380,19 @@ def _sweep(args) -> int:
     for _, row in frame[frame["status"] != "ok"].iterrows():
         print(f"  {row['status']} {row['variant']} "
               + ", ".join(f"{p}={row[p]:g}" for p in sweep.parameters) + f": {row['error']}")
-    best = best_points(frame, args.best, args.maximize, args.valid_only)
-    among = " among the valid runs" if args.valid_only else ""
+    ok = frame[frame["status"] == "ok"]
+    invalid = ok[ok["valid"] != True]  # noqa: E712
+    print(f"{len(ok) - len(invalid)} of the {len(ok)} ok runs are valid (no contact-loss phase, "
+          "inside the robot's envelope)" + (":" if len(invalid) else ""))
+    for _, row in invalid.iterrows():
+        why = [f"{row['contact_loss_count']:g} contact-loss phases"] \
+            if row.get("contact_loss_count", 0) else []
+        why += [f"outside the envelope ({row.get('envelope_violation')})"] \
+            if not row.get("within_envelope", True) else []
+        print(f"  not valid {row['variant']} "
+              + ", ".join(f"{p}={row[p]:g}" for p in sweep.parameters) + ": " + "; ".join(why))
+    best = best_points(frame, args.best, args.maximize, valid_only=not args.all_runs)
+    among = "" if args.all_runs else " among the valid runs"
     if best.empty:
         print(f"no ok run{among} to rank by {args.best}")
         return 0
@@ -403,10 +410,7 @@ def _sweep_plot(args) -> int:
     from .analysis import sweep_figures
     from .runs.sweep import SweepResult
 
-    if len(args.paths) != 2:
-        raise ScenarioError("usage: hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] "
-                            "[--pareto METRIC METRIC]")
-    folder = Path(args.paths[1])
+    folder = Path(args.folder)
     frame = SweepResult.load(folder)
     parameters, metrics = frame.attrs["parameters"], frame.attrs["metrics"]
     if args.x is None and args.pareto is None:
@@ -429,14 +433,17 @@ def _sweep_plot(args) -> int:
     written = []
     if args.x is not None:
         if args.y is not None:
-            written.append(sweep_figures.heatmap(frame, args.x, args.y, args.metric, line))
+            written.append(sweep_figures.heatmap(frame, args.x, args.y, args.metric, line,
+                                                 args.all_runs))
         else:
             others = [p for p in parameters if p != args.x and frame[p].nunique() > 1]
-            written.append(sweep_figures.lines(frame, args.x, args.metric, line, others))
+            written.append(sweep_figures.lines(frame, args.x, args.metric, line, others,
+                                               args.all_runs))
     if pareto is not None:
         a, b = args.pareto
         written.append(sweep_figures.pareto(frame, a, b, pareto,
-                                            maximize=(a, b) if args.maximize else ()))
+                                            maximize=(a, b) if args.maximize else (),
+                                            all_runs=args.all_runs))
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -621,6 +628,33 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(EXIT_USER_ERROR)
 
 
+def _add_all_runs_argument(parser, what: str) -> None:
+    parser.add_argument("--all-runs", action="store_true",
+                        help=f"{what} every finished run, also those that are not valid (a "
+                        "contact-loss phase, outside the robot's envelope); by default only "
+                        "the valid ones")
+
+
+def _sweep_plot_parser() -> argparse.ArgumentParser:
+    """`hfic sweep plot DIR ...`: a command of its own under `sweep` (its own --help)."""
+    plot = _Parser(prog="hfic sweep plot", description="Figures of a sweep's table "
+                   "(docs/sweeps.md, Plots): valid runs drawn filled, the others marked.")
+    plot.add_argument("folder", metavar="DIR", help="a sweep's result folder")
+    plot.add_argument("--x", default=None, help="parameter (dotted path) on the x axis (log "
+                      "when its values are log-spaced)")
+    plot.add_argument("--y", default=None, help="second parameter: a heatmap")
+    plot.add_argument("--metric", default="force_rms_error_N",
+                      help="the metric drawn against --x (and --y)")
+    plot.add_argument("--pareto", nargs=2, default=None, metavar="METRIC",
+                      help="scatter of two metrics with the Pareto front of the valid runs "
+                      "(lower is better, or higher with --maximize)")
+    plot.add_argument("--maximize", action="store_true", help="the Pareto front maximizes")
+    _add_all_runs_argument(plot, "draw the front and the lines through")
+    _add_overwrite_argument(plot)
+    plot.set_defaults(func=_sweep_plot, command="sweep plot")
+    return plot
+
+
 def main(argv=None) -> int:
     parser = _Parser(
         prog="hfic", description="Hybrid force-impedance control (Iskandar et al. 2023) "
@@ -675,11 +709,10 @@ def main(argv=None) -> int:
     _add_overwrite_argument(speed)
     speed.set_defaults(func=_speed_limit)
     sweep = commands.add_parser(
-        "sweep", help="run a sweep file's parameter grid on Dask (resumable), or plot its "
-        "table: hfic sweep plot DIR ...")
-    sweep.add_argument("paths", nargs="+", metavar="SWEEP_FILE | plot DIR",
-                       help="a sweep file (diagrams/sweeps/*.yaml), or 'plot' and a result "
-                       "folder")
+        "sweep", help="run a sweep file's parameter grid on Dask (resumable); its table's "
+        "figures: hfic sweep plot DIR (hfic sweep plot --help)")
+    sweep.add_argument("sweep_file", metavar="SWEEP_FILE",
+                       help="a sweep file, or a shipped sweep's name (hfic list)")
     sweep.add_argument("--out", default=None,
                        help="result folder (default: out/sweeps/<sweep file name>_<hash>, "
                        "the hash of its runs: the identical sweep resumes there)")
@@ -691,19 +724,9 @@ def main(argv=None) -> int:
                        help="require the folder's earlier runs (rerunning always skips them)")
     sweep.add_argument("--best", default="force_rms_error_N",
                        help="metric ranking the best point per variant")
-    sweep.add_argument("--valid-only", action="store_true",
-                       help="rank only runs with no contact-loss phase inside the robot's "
-                       "envelope")
-    sweep.add_argument("--maximize", action="store_true",
-                       help="higher --best is better (plot: the Pareto front maximizes)")
+    _add_all_runs_argument(sweep, "rank")
+    sweep.add_argument("--maximize", action="store_true", help="higher --best is better")
     _add_executor_arguments(sweep, in_process=False)
-    sweep.add_argument("--x", default=None, help="plot: parameter (dotted path) on the x axis")
-    sweep.add_argument("--y", default=None, help="plot: second parameter: a heatmap")
-    sweep.add_argument("--metric", default="force_rms_error_N",
-                       help="plot: the metric drawn against --x (and --y)")
-    sweep.add_argument("--pareto", nargs=2, default=None, metavar="METRIC",
-                       help="plot: scatter of two metrics with the Pareto front (lower is "
-                       "better, or higher with --maximize)")
     _add_overwrite_argument(sweep)
     sweep.set_defaults(func=_sweep)
     schema = commands.add_parser(
@@ -727,7 +750,9 @@ def main(argv=None) -> int:
     listing = commands.add_parser("list", help="the shipped scenarios and sweeps, a line each "
                                   "(run them by name from any folder)")
     listing.set_defaults(func=_list)
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _sweep_plot_parser().parse_args(argv[2:]) if argv[:2] == ["sweep", "plot"] else \
+        parser.parse_args(argv)
     try:
         with interrupts.handled():
             try:

@@ -275,6 +275,68 @@ def test_plot_writes_lines_of_a_1d_grid(faults):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 
 
+# The Panda on a table tilted 15 deg, 15 N along a circle (issue 28): the hybrid law's force PI
+# with K_fi = 300 1/s oscillates off the surface (12 contact-loss phases in 1.5 s), 0 does not.
+TILTED = """robot: {arm: !Panda {}}
+surface: !Plane
+  X_WS: {translation: [0.55, 0.0, 0.25], rotation: !Rpy {deg: [15.0, 0.0, 0.0]}}
+controller: !HybridForceImpedance {}
+approach: null
+path: !Circle {radius: 0.08, peak_speed: 0.4, revolutions: 1.0, ramp_time: 0.4}
+desired_force: !ConstantForce {value: 15.0}
+"""
+
+
+@pytest.fixture(scope="module")
+def unstable(client, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("unstable")
+    (folder / "tilted.yaml").write_text(TILTED)
+    path = write_sweep(folder, "scenario: tilted.yaml\nvariants: [hybrid]\n"
+                       "grid: {controller.force_pi.ki: [0.0, 300.0]}\nduration: 1.2\n")
+    run_sweep(load_sweep(path), folder / "out", client, progress=False)
+    return path, folder / "out"
+
+
+def test_an_unstable_run_is_ok_but_not_valid_and_no_pick_takes_it(unstable, capsys):
+    from hfic_drake.analysis.sweep_figures import pareto_points
+    from hfic_drake.runs.sweep import best_points
+
+    path, out = unstable
+    table = SweepResult.load(out)
+    assert list(table["status"]) == ["ok", "ok"]
+    stable, wild = table.iloc[0], table.iloc[1]
+    assert wild["contact_loss_count"] >= 3 and wild["force_rms_error_N"] > 5.0
+    assert stable["contact_loss_count"] == 0 and stable["force_rms_error_N"] < 1.0
+    assert list(table["valid"]) == [True, False]
+    # Ranked by a metric the oscillation wins (the largest TCP speed), the valid run still
+    # is the pick, and it alone is on the Pareto front; --all-runs takes the other.
+    fastest = dict(metric="peak_tcp_speed_m_s", maximize=True)
+    assert wild["peak_tcp_speed_m_s"] > stable["peak_tcp_speed_m_s"]
+    assert list(best_points(table, **fastest, valid_only=True)["controller.force_pi.ki"]) \
+        == [0.0]
+    assert list(best_points(table, **fastest)["controller.force_pi.ki"]) == [300.0]
+    pair = ("force_rms_error_N", "peak_tcp_speed_m_s")
+    assert list(pareto_points(table, *pair, maximize=pair[1:])["controller.force_pi.ki"]) \
+        == [0.0]
+    assert 300.0 in list(pareto_points(table, *pair, maximize=pair[1:], all_runs=True)
+                         ["controller.force_pi.ki"])
+    # The command says so, and ranks the valid runs (the runs are there: none is redone).
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    printed = capsys.readouterr().out
+    assert "1 of the 2 ok runs are valid" in printed
+    assert f"not valid hybrid controller.force_pi.ki=300: {wild['contact_loss_count']:g} " \
+        "contact-loss phases" in printed
+    assert "among the valid runs" in printed.split("best point")[1]
+
+
+def test_log_spaced_values_are_drawn_on_a_log_axis():
+    from hfic_drake.analysis.sweep_figures import log_spaced
+
+    assert log_spaced([0, 10, 30, 100, 300]) and log_spaced([1e-3, 1e-2, 1e-1])
+    assert not log_spaced([0, 0.3, 1]) and not log_spaced(list(range(1, 12)))
+    assert not log_spaced([0.0, 10.0, 20.0, 30.0])
+
+
 def test_a_run_past_the_timeout_is_a_timeout_row(client, tmp_path):
     path = write_sweep(tmp_path, "variants: [hybrid]\ngrid: {speed_scale: [1.0]}\n"
                        "duration: 2.0\n")

@@ -29,39 +29,47 @@ def format_summary(values: dict) -> str:
 
 
 COMPARISON_ROWS = [
-    ("force_rms_error_N", "force RMS error [N]", "{:.4f}"),
-    ("force_max_error_N", "force max error [N]", "{:.4f}"),
-    ("force_mean_error_N", "force mean error [N]", "{:+.4f}"),
-    ("min_force_N", "min force [N]", "{:.3f}"),
-    ("contact_loss_count", "contact-loss phases", "{:d}"),
-    ("contact_loss_time_s", "contact-loss time [s]", "{:.3f}"),
-    ("lift_off_count", "lift-offs (gap > 1 mm)", "{:d}"),
-    ("max_lift_off_m", "max pad gap [m]", "{:.4f}"),
-    ("reimpact_count", "re-impacts", "{:d}"),
-    ("max_reimpact_force_N", "max re-impact force [N]", "{:.3f}"),
-    ("activation_fallback_count", "activation fallbacks", "{:d}"),
-    ("max_penetration_m", "max pad compression [m]", "{:.4f}"),
-    ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}"),
-    ("tracking_max_error_m", "tracking max error [m]", "{:.4f}"),
-    ("peak_tcp_speed_m_s", "peak TCP speed [m/s]", "{:.3f}"),
-    ("peak_tcp_angular_speed_rad_s", "peak TCP angular speed [rad/s]", "{:.3f}"),
-    ("peak_joint_speed_norm_rad_s", "peak ||qdot|| [rad/s]", "{:.3f}"),
-    ("torque_saturation_time_s", "torque saturation [s]", "{:.3f}"),
-    ("velocity_saturation_time_s", "velocity saturation [s]", "{:.3f}"),
+    ("force_rms_error_N", "force RMS error [N]", "{:.4f}", 1.0),
+    ("force_max_error_N", "force max error [N]", "{:.4f}", 1.0),
+    ("force_mean_error_N", "force mean error [N]", "{:+.4f}", 1.0),
+    ("min_force_N", "min force [N]", "{:.3f}", 1.0),
+    ("contact_loss_count", "contact-loss phases", "{:d}", 1.0),
+    ("contact_loss_time_s", "contact-loss time [s]", "{:.3f}", 1.0),
+    ("lift_off_count", "lift-offs (gap > 1 mm)", "{:d}", 1.0),
+    ("max_lift_off_m", "max pad gap [mm]", "{:.2f}", 1e3),
+    ("reimpact_count", "re-impacts", "{:d}", 1.0),
+    ("max_reimpact_force_N", "max re-impact force [N]", "{:.3f}", 1.0),
+    ("activation_fallback_count", "activation fallbacks", "{:d}", 1.0),
+    ("max_penetration_m", "max pad compression [mm]", "{:.2f}", 1e3),
+    ("tracking_rms_error_m", "tracking RMS error [m]", "{:.4f}", 1.0),
+    ("tracking_max_error_m", "tracking max error [m]", "{:.4f}", 1.0),
+    ("peak_tcp_speed_m_s", "peak TCP speed [m/s]", "{:.3f}", 1.0),
+    ("peak_tcp_angular_speed_rad_s", "peak TCP angular speed [rad/s]", "{:.3f}", 1.0),
+    ("peak_joint_speed_norm_rad_s", "peak ||qdot|| [rad/s]", "{:.3f}", 1.0),
+    ("torque_saturation_time_s", "torque saturation [s]", "{:.3f}", 1.0),
+    ("velocity_saturation_time_s", "velocity saturation [s]", "{:.3f}", 1.0),
 ]
+# REPRODUCTION.md's stored tables print the pad's gap and compression in metres, as they were
+# written (`reproduction --check` compares the text).
+_PAD_IN_METRES = {"max_lift_off_m": ("max pad gap [m]", "{:.4f}", 1.0),
+                  "max_penetration_m": ("max pad compression [m]", "{:.4f}", 1.0)}
 
 
-def format_comparison(table: dict[str, dict]) -> str:
-    """Rows: metrics; columns: variants. A run that left the robot's envelope (joint speed
-    or torque at its limit) is marked in its column header and named below the table."""
+def format_comparison(table: dict[str, dict], pad_in_metres: bool = False) -> str:
+    """Rows: metrics (`pad_in_metres`: the pad's rows as the stored tables have them);
+    columns: variants. A run that left the robot's envelope (joint speed or torque at its
+    limit) is marked in its column header and named below the table."""
     flagged = {n: m["envelope_violation"] for n, m in table.items() if m["envelope_violation"]}
     names = [f"{n} {ENVELOPE_MARK}" if n in flagged else n for n in table]
-    width = max(len(label) for _, label, _ in COMPARISON_ROWS)
+    rows = [(key, *_PAD_IN_METRES[key]) if pad_in_metres and key in _PAD_IN_METRES else
+            (key, label, fmt, scale) for key, label, fmt, scale in COMPARISON_ROWS]
+    width = max(len(label) for _, label, _, _ in rows)
     col = max(12, *(len(n) for n in names))
     lines = [f"  {'':<{width}}  " + "  ".join(f"{n:>{col}}" for n in names)]
-    for key, label, fmt in COMPARISON_ROWS:
+    for key, label, fmt, scale in rows:  # (a count is not scaled: it stays an int)
         lines.append(f"  {label:<{width}}  " + "  ".join(
-            f"{fmt.format(m[key]):>{col}}" for m in table.values()))
+            f"{fmt.format(m[key] if scale == 1.0 else scale * m[key]):>{col}}"
+            for m in table.values()))
     lines += [f"  {ENVELOPE_MARK} {n}: left the robot's envelope ({why}); not a valid run"
               for n, why in flagged.items()]
     return "\n".join(lines)

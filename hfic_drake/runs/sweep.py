@@ -17,6 +17,7 @@ import json
 import math
 import os
 import re
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -28,6 +29,7 @@ from pydrake.common.yaml import yaml_load_typed
 from ..scenario.loader import check_yaml_node, dump_scenario, yaml_problem
 from ..scenario.schema import ScenarioError
 from ..station.preflight import load_scenario
+from ..station.simulation import TenthLines
 from .compare import variant_scenario
 from .executor import scenario_from_text
 
@@ -322,7 +324,7 @@ class SweepResult:
         self.runs = self.folder / "runs"
         self.sweep = sweep
         self.columns = (["key", "index", "variant"] + sweep.parameters + sweep.metrics +
-                        ["status", "error", "wall_time_s", "realtime_factor"])
+                        ["status", "valid", "error", "wall_time_s", "realtime_factor"])
         self.rows = {}
         if self.runs.is_dir():
             for path in sorted(self.runs.glob("*.json")):
@@ -349,7 +351,8 @@ class SweepResult:
         row = {"key": point.key, "index": point.index, "variant": point.variant,
                **point.params,
                **{m: outcome.get(m, float("nan")) for m in self.sweep.metrics},
-               "status": outcome["status"], "error": outcome["error"],
+               "status": outcome["status"], "valid": run_is_valid(outcome),
+               "error": outcome["error"],
                "wall_time_s": outcome["wall_time_s"],
                "realtime_factor": outcome.get("realtime_factor", float("nan"))}
         _write_atomic(self.runs / f"{point.key}.json",
@@ -384,7 +387,10 @@ class SweepResult:
         info = json.loads(info_path.read_text())
         rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
         columns = (["key", "index", "variant"] + info["parameters"] + info["metrics"] +
-                   ["status", "error", "wall_time_s", "realtime_factor"])
+                   ["status", "valid", "error", "wall_time_s", "realtime_factor"])
+        for row in rows:  # (runs stored before `valid` existed are judged by their metrics)
+            if "valid" not in row and all(m in row for m in VALIDITY_METRICS):
+                row["valid"] = run_is_valid(row)
         frame = pd.DataFrame(rows, columns=columns)
         frame = frame.sort_values("index", kind="stable").reset_index(drop=True)
         frame.attrs.update(info)
@@ -420,8 +426,12 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
                                key=f"hfic-run-{p.key}", pure=False)
         futures[future] = p
     failed = ran = 0
+    name = Path(sweep.source).stem
     bar = tqdm(total=len(sweep.points), initial=skipped, unit="run", disable=not progress,
-               dynamic_ncols=True, desc=Path(sweep.source).stem)
+               dynamic_ncols=True, desc=name) if sys.stderr.isatty() or not progress else \
+        TenthLines(len(sweep.points), skipped, time.perf_counter(), lambda n, total, percent,
+                   wall: f"{name}: {n:.0f}/{total} runs ({percent} %), {failed} failed, wall "
+                   f"{wall:.0f} s")  # (off a terminal: a line per tenth)
     pending = set(futures)
     interrupted = False
     try:
@@ -458,13 +468,21 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
 VALIDITY_METRICS = ("contact_loss_count", "within_envelope")
 
 
+def run_is_valid(outcome: dict) -> bool:
+    """Whether a run counts (the `valid` column): it finished (`ok`) with no contact-loss
+    phase, inside the robot's envelope (no joint at its velocity limit, no commanded torque
+    at its limit, no safety stop: metrics.comparison_metrics' `within_envelope`)."""
+    return outcome.get("status") == "ok" and outcome.get("contact_loss_count") == 0 and \
+        bool(outcome.get("within_envelope"))
+
+
 def best_points(frame, metric: str, maximize: bool = False, valid_only: bool = False):
     """Per variant, the `ok` row with the lowest (or highest) `metric`; with `valid_only`,
     among the runs with no contact-loss phase that stay inside the robot's envelope (the
     tuning criterion of the reproduction's baselines)."""
     ok = frame[frame["status"] == "ok"].dropna(subset=[metric])
     if valid_only:
-        ok = ok[(ok["contact_loss_count"] == 0) & ok["within_envelope"].astype(bool)]
+        ok = ok[ok["valid"] == True]  # noqa: E712 -- (NaN: a stored run without the metrics)
     if ok.empty:
         return ok
     index = (ok.groupby("variant", sort=False)[metric].idxmax() if maximize else

@@ -41,12 +41,13 @@ class Interrupted(Exception):
         self.where = ""
 
 
-class _TenthLines:
-    """The progress bar of a run whose stderr is not a terminal (a log file, a pipe): one
-    line each time another tenth of the run is done, no redraws."""
+class TenthLines:
+    """The progress bar (tqdm's update / set_postfix / close) of a run, or of a sweep, whose
+    stderr is not a terminal (a log file, a pipe): one line each time another tenth is
+    done, no redraws; `line(n, total, percent, wall_s)` words it."""
 
-    def __init__(self, total: float, done: float, start: float):
-        self.total, self.n, self._start, self._tenths = total, done, start, 0
+    def __init__(self, total: float, done: float, start: float, line):
+        self.total, self.n, self._start, self._tenths, self._line = total, done, start, 0, line
         self.update(0.0)
 
     def update(self, step: float) -> None:
@@ -54,11 +55,18 @@ class _TenthLines:
         tenths = int(10.0 * self.n / self.total + 1e-9)
         if tenths > self._tenths:
             self._tenths = tenths
-            print(f"simulated {self.n:.2f}/{self.total:.2f} s ({10 * tenths} %), wall "
-                  f"{time.perf_counter() - self._start:.1f} s", file=sys.stderr, flush=True)
+            print(self._line(self.n, self.total, 10 * tenths, time.perf_counter() - self._start),
+                  file=sys.stderr, flush=True)
+
+    def set_postfix(self, **_) -> None:
+        pass  # (the line says what it says)
 
     def close(self) -> None:
         pass
+
+
+def _simulated_line(n: float, total: float, percent: int, wall: float) -> str:
+    return f"simulated {n:.2f}/{total:.2f} s ({percent} %), wall {wall:.1f} s"
 
 
 def run_station(station: Station, duration: float, progress: bool = True,
@@ -94,7 +102,7 @@ def run_station(station: Station, duration: float, progress: bool = True,
                 bar = (tqdm(total=duration, initial=t, unit="s", desc="simulated", leave=False,
                             mininterval=0.2, bar_format="{desc} {n:.2f}/{total:.2f} s |{bar}| "
                             "wall {elapsed} eta {remaining}")
-                       if sys.stderr.isatty() else _TenthLines(duration, t, start))
+                       if sys.stderr.isatty() else TenthLines(duration, t, start, _simulated_line))
         if status.reason() == _TERMINATED:
             stop_reason, stop_kind = f"safety stop: {status.message()}", StopKind.SAFETY
     wall = time.perf_counter() - start

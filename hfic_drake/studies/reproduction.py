@@ -1217,7 +1217,7 @@ def _panda_section(tables: dict, results: Path) -> list[str]:
                      f"{cell(tables['exp3'], v)} | {cell(tables['panda_exp3'], v)} |")
     for name in PANDA:
         lines += ["", f"### {name}", "", f"Figure: `reproduction/{name}.png`.", "", "```",
-                  format_comparison(_load(results, name)), "```"]
+                  format_comparison(_load(results, name), pad_in_metres=True), "```"]
     lines += ["", f"### Speed curves of {PANDA_SPEED}", "",
               f"Figure: `reproduction/{PANDA_SPEED}_speed_curves.png`.", "", "```",
               format_speed_curves(stored_curves(PANDA_SPEED, results)), "```", ""]
@@ -1309,7 +1309,8 @@ def render(results: Path = RESULTS) -> str:
     lines += _panda_section(tables, results)
     lines += ["## Tables", ""]
     for name in EXPERIMENTS:
-        lines += [f"### {name}", "", "```", format_comparison(_load(results, name)), "```", ""]
+        lines += [f"### {name}", "", "```",
+                  format_comparison(_load(results, name), pad_in_metres=True), "```", ""]
     return "\n".join(lines)
 
 
