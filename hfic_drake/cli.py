@@ -223,6 +223,10 @@ def _compare(args) -> int:
     _check_output("--out", figure, overwrite=args.overwrite)
     for name in names if args.html else ():
         _check_output("--html", Path(args.html) / f"{name}.html", overwrite=args.overwrite)
+    logs = {name: _log_path(args, text, name) for name, text in zip(names, texts)} \
+        if args.save_logs else {}
+    for log in logs.values():
+        _check_output("--out", log, overwrite=args.overwrite)
     try:
         with _parallel(args, in_process=bool(args.html)) as (client, stop):  # Meshcat: here
             _compile_note("" if client is None else " in each worker")
@@ -246,9 +250,70 @@ def _compare(args) -> int:
     if args.json:
         _write(args.json, json.dumps(table, indent=2) + "\n")
         print(f"wrote the table to {args.json}")
+    for name, log in logs.items():
+        print(f"wrote the log of '{name}' to {results[name].save(log)}")
     for name, result in results.items():
         _report_violations(f"variant '{name}'", result)
     return _safety_exit(args, results)
+
+
+def _log_labels(paths: list[Path]) -> list[str]:
+    """A name per log: its file name without hfic's hash (and without the part that all
+    share, e.g. the scenario's name): tilt_hybrid_7734473a.npz, tilt_conventional_... ->
+    hybrid, conventional."""
+    stems = [re.sub(r"_[0-9a-f]{8}$", "", p.stem) for p in paths]
+    common = os.path.commonprefix(stems) if len(stems) > 1 else ""
+    common = common[:common.rfind("_") + 1]
+    return [stem[len(common):] or stem for stem in stems]
+
+
+def _plot(args) -> int:
+    """The comparison figure and (--html) the playback pages of saved logs, without
+    simulating again."""
+    import zipfile
+
+    from .analysis.figures import scenario_figure
+    from .runs.executor import scenario_from_text
+    from .station.results import SimulationResult
+
+    paths = [Path(p) for p in args.logs]
+    labels = [n.strip() for n in args.labels.split(",")] if args.labels else _log_labels(paths)
+    if len(labels) != len(paths) or len(set(labels)) != len(labels) or not all(labels):
+        raise ScenarioError(f"--labels {args.labels!r}: one distinct name per log "
+                            f"({len(paths)} logs)" if args.labels else
+                            "two logs have the same name; give --labels A,B,...")
+    results = {}
+    for label, path in zip(labels, paths):
+        try:
+            results[label] = SimulationResult.load(path)
+        except FileNotFoundError:
+            raise ScenarioError(f"{path}: no such log") from None
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as e:
+            raise ScenarioError(f"{path}: not a log of hfic run or compare --save-logs "
+                                f"({type(e).__name__}: {e})") from None
+    scenario = scenario_from_text(next(iter(results.values())).scenario_yaml)
+    stem = re.sub(r"_[0-9a-f]{8}$", "", paths[0].stem)
+    drawn = scenario_hash(*labels, *(r.scenario_yaml for r in results.values()))
+    figure = Path(args.out) / f"{stem}_plot_{drawn}.png"
+    _check_output("--out", figure, overwrite=args.overwrite)
+    pages = {label: Path(args.html) / f"{label}.html" for label in labels} if args.html else {}
+    for page in pages.values():
+        _check_output("--html", page, overwrite=args.overwrite)
+    for label, result in results.items():
+        print(f"{label}: {paths[labels.index(label)]} ({result.produced_by()})")
+    print(f"wrote the figure to {scenario_figure(results, scenario, stem, figure)}")
+    if pages:
+        from .station.builder import build_diagram
+        from .station.simulation import replay_to_html
+        from .systems import visualization
+
+        for label, page in pages.items():
+            result = results[label]
+            meshcat = visualization.start_meshcat(port=0)
+            station = build_diagram(scenario_from_text(result.scenario_yaml), meshcat=meshcat)
+            size = replay_to_html(station, result, meshcat, page, f"{stem}: {label}")
+            print(f"wrote the playback page {page} ({size / 1e6:.2f} MB)")
+    return 0
 
 
 def _scales(text: str) -> list[float]:
@@ -688,9 +753,24 @@ def main(argv=None) -> int:
                       help="record each variant and write DIR/<variant>.html pages")
     comp.add_argument("--strict", action="store_true",
                       help="exit 3 if any safety limit was exceeded (safety.on_limit: warn)")
+    comp.add_argument("--save-logs", action="store_true",
+                      help="also write each variant's log, OUT/<scenario>_<variant>_<hash>.npz "
+                      "(hfic plot redraws the figure and the pages from them)")
     _add_executor_arguments(comp)
     _add_overwrite_argument(comp)
     comp.set_defaults(func=_compare)
+    plot = commands.add_parser(
+        "plot", help="redraw the comparison figure (and --html the playback pages) from "
+        "saved logs, without simulating again")
+    plot.add_argument("logs", nargs="+", metavar="LOG",
+                      help=".npz logs of hfic run (or compare --save-logs)")
+    plot.add_argument("--labels", default="",
+                      help="comma-separated names of the logs (default: from the file names)")
+    plot.add_argument("--out", default="out", help="folder of the figure (default: out)")
+    plot.add_argument("--html", default=None,
+                      help="also write DIR/<label>.html, each log's playback page")
+    _add_overwrite_argument(plot)
+    plot.set_defaults(func=_plot)
     speed = commands.add_parser(
         "speed-limit", help="run the variants on a grid of speed scales: speed curves with "
         "the contact-loss and the actuator-limit onset of each")

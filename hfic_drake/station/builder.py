@@ -48,7 +48,7 @@ from ..systems.safety import add_safety_monitor
 from ..systems.sensors import ContactWrenchSensor, SampledSensor
 from ..systems.sources import DesiredForceSource, DesiredMotionSource
 from ..systems.torque_loop import JointDrive, make_torque_loop
-from ..systems.visualization import add_desired_visuals
+from ..systems.visualization import add_desired_visuals, contact_visualizer_params
 from .kernels import load_kernels
 from .plan import Plan, make_plan
 from .scene import PadGeometry, Scene, add_scene
@@ -406,7 +406,8 @@ def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
         "activation": control.activation})
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
-        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat)
+        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat,
+                                       contact_visualizer_params())
         add_desired_visuals(builder, meshcat, plan.trajectory, sources.motion, sources.force)
     for name, port in [("state", sensing.state), ("actuation", actuation.applied),
                        ("commanded_torque", control.command),

@@ -126,8 +126,7 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
     before the run (e.g. to write its Graphviz)."""
     station = build_diagram(scenario, meshcat=meshcat)
     if meshcat is not None:
-        visualization.frame_camera(meshcat, visualization.scene_points(
-            station.plant, station.q0, station.trajectory))
+        _frame(station, meshcat)
     if on_built is not None:
         on_built(station)
     hook = None if meshcat is None else visualization.recording_hook(
@@ -140,6 +139,33 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
         else:
             visualization.record_to_html(meshcat, html, title)
     return result
+
+
+def _frame(station: Station, meshcat) -> None:
+    visualization.frame_camera(meshcat, visualization.scene_points(
+        station.plant, station.q0, station.trajectory,
+        inspector=station.diagram.GetSubsystemByName("scene_graph").model_inspector()))
+
+
+def replay_to_html(station: Station, result: SimulationResult, meshcat, html,
+                   title: str | None = None) -> int:
+    """The playback page of a saved run without simulating it again: `station` (built with
+    `meshcat` from the log's scenario) is drawn at the log's joint angles, frame by frame at
+    the visualizer's rate, and recorded as `simulate` records a run; returns the page's size
+    in bytes. The desired path and F^des are drawn as in the run; the contact-force arrows
+    are not (the log keeps the net wrench, not the plant's contact results)."""
+    _frame(station, meshcat)
+    context = station.diagram.CreateDefaultContext()
+    plant_context = station.plant.GetMyMutableContextFromRoot(context)
+    period = visualization.VISUALIZATION_PERIOD
+    meshcat.DeleteRecording()
+    meshcat.StartRecording(1.0 / period, False)
+    station.diagram.ExecuteInitializationEvents(context)
+    for t in np.arange(0.0, result.t[-1] + 1e-9, period):
+        context.SetTime(t)
+        station.plant.SetPositions(plant_context, [np.interp(t, result.t, q) for q in result.q.T])
+        station.diagram.ForcedPublish(context)
+    return visualization.record_to_html(meshcat, html, title, contact=False)
 
 
 def _collect(station: Station, context, wall: float, duration: float, stop_reason: str,

@@ -5,8 +5,11 @@ Drake's own Meshcat is the viewer. The builder adds `MeshcatVisualizer` and
 controller is asked to do: the desired TCP path as a line and F^des as an arrow at the
 desired TCP along the tool axis.
 
-A playback page opens framed: `frame_camera` points the camera at the arm, the tool, the
-surface and the desired path (`scene_points`), and `record_to_html` titles the page.
+A playback page opens framed: `frame_camera` points the camera at the arm (the extent of its
+links' shapes), the tool, the surface and the desired path (`scene_points`), and
+`record_to_html` titles the page and labels what it draws (`legend`): F^des in red, the
+contact force of Drake's ContactVisualizer in green (both 1 cm per newton:
+`contact_visualizer_params`), its moment in blue, the desired path as a blue line.
 
 A run is recorded by starting the recording before the simulation (`recording_hook` is a
 `before_run` for `simulation.run_station`); every `SetTransform` / `SetProperty` that passes
@@ -22,8 +25,9 @@ import re
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import (Cylinder, Meshcat, MeshcatCone, MeshcatParams,
-                              MeshcatVisualizerParams, Rgba)
+from pydrake.geometry import (Box, Capsule, Cylinder, Ellipsoid, Meshcat, MeshcatCone,
+                              MeshcatParams, MeshcatVisualizerParams, Rgba, Role, Sphere)
+from pydrake.multibody.meshcat import ContactVisualizerParams
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -37,6 +41,7 @@ DESIRED_FORCE = "desired/force"
 
 PATH_COLOR = Rgba(0.10, 0.45, 0.95, 1.0)
 FORCE_COLOR = Rgba(0.90, 0.10, 0.10, 0.9)
+CONTACT_COLOR = Rgba(0.00, 0.70, 0.30, 1.0)  # the contact force: not F^des's red
 # The rate of MeshcatVisualizer's default parameters (64 Hz): the arrow is drawn in step
 # with the robot, and a recording at that frame rate captures every draw.
 VISUALIZATION_PERIOD = MeshcatVisualizerParams().publish_period
@@ -45,6 +50,14 @@ HIDDEN_BELOW = 0.05  # [N] a smaller F^des hides the arrow
 # [m] along the desired TCP frame's x: the arrow is drawn beside the tool (the holder's
 # radius is 0.03 m), since along the tool axis itself the tool would hide it.
 ARROW_OFFSET = 0.06
+
+
+def contact_visualizer_params() -> ContactVisualizerParams:
+    """Drake's ContactVisualizer drawing the contact force at F^des's scale (Drake's default,
+    10 N per metre, drew 10 N a metre long, out of the view) in its own colour; its moment
+    arrows keep Drake's blue and 3 N m per metre."""
+    return ContactVisualizerParams(newtons_per_meter=1.0 / FORCE_SCALE, color=CONTACT_COLOR,
+                                   hydro_force_color=CONTACT_COLOR)
 
 
 def start_meshcat(port: int | None = None, host: str = "localhost") -> Meshcat:
@@ -193,17 +206,48 @@ def recording_hook(meshcat: Meshcat, frames_per_second: float = 1.0 / VISUALIZAT
 VIEW_DIRECTION = np.array([0.45, -1.0, 0.55])  # from the target to the camera, world
 _TAN_HALF_FOV = np.tan(np.deg2rad(75.0) / 2)  # vertical; horizontal: times the aspect...
 _ASPECT = 4.0 / 3.0  # ...taken as 4:3, so that a wider window (16:10, 3:2) holds it too
-_MARGIN = 1.5  # the points' extent times this fills the view (the links have a girth)
+_MARGIN = 1.2  # the points' extent times this fills the view
 
 
-def scene_points(plant, q0, trajectory, n: int = 50) -> np.ndarray:
+def _box_corners(shape) -> np.ndarray:
+    """(8, 3) corners of a shape's bounding box in its own frame ((1, 3) of its origin for a
+    mesh, whose extent is not read here)."""
+    if isinstance(shape, Box):
+        half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+    elif isinstance(shape, (Cylinder, Capsule)):
+        cap = shape.radius() if isinstance(shape, Capsule) else 0.0
+        half = np.array([shape.radius(), shape.radius(), shape.length() / 2 + cap])
+    elif isinstance(shape, Sphere):
+        half = np.full(3, shape.radius())
+    elif isinstance(shape, Ellipsoid):
+        half = np.array([shape.a(), shape.b(), shape.c()])
+    else:
+        return np.zeros((1, 3))
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    return signs * half
+
+
+def scene_points(plant, q0, trajectory, n: int = 50, inspector=None) -> np.ndarray:
     """(N, 3) points a view should hold: the origin of every body of `plant` at the joint
-    angles `q0` (the arm, the tool, the surface) and `n` samples of the desired path."""
+    angles `q0` (the arm, the tool, the surface), with `inspector` (the scene graph's) the
+    corners of every illustration shape of the bodies that move (the links reach beyond
+    their origins: the Panda's elbow stands above its frames), and `n` samples of the desired
+    path."""
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q0)
-    bodies = [plant.get_body(BodyIndex(i)) for i in range(1, plant.num_bodies())]  # 0: world
-    points = [plant.EvalBodyPoseInWorld(context, b).translation() for b in bodies]
-    return np.vstack([points, _path_points(trajectory, n, 0.0).T])
+    fixed = {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())}
+    points = []  # (body 0 is the world)
+    for body in (plant.get_body(BodyIndex(i)) for i in range(1, plant.num_bodies())):
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        points.append(X_WB.translation()[None, :])
+        if inspector is None or body.index() in fixed:
+            continue
+        for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()),
+                                         Role.kIllustration):
+            X_WG = X_WB @ inspector.GetPoseInFrame(g)
+            points.append((X_WG.rotation().matrix() @ _box_corners(inspector.GetShape(g)).T).T
+                          + X_WG.translation())
+    return np.vstack(points + [_path_points(trajectory, n, 0.0).T])
 
 
 def frame_camera(meshcat: Meshcat, points: np.ndarray,
@@ -234,10 +278,31 @@ def publish_recording(meshcat: Meshcat) -> None:
     meshcat.PublishRecording()
 
 
-def record_to_html(meshcat: Meshcat, path, title: str | None = None) -> int:
+def _css(rgba: Rgba) -> str:
+    return "#" + "".join(f"{round(255 * c):02x}" for c in (rgba.r(), rgba.g(), rgba.b()))
+
+
+def legend(contact: bool = True) -> str:
+    """What the page draws besides the models, in its corner (docs/cli.md, "Playback"): the
+    contact force only where it is drawn (a run's page, not a replayed log's)."""
+    lines = [f'<span style="color:{_css(FORCE_COLOR)}">&#9660;</span> F_des, the desired '
+             f'force ({100 * FORCE_SCALE:g} cm per N)']
+    if contact:
+        lines.append(f'<span style="color:{_css(CONTACT_COLOR)}">&#9650;</span> contact force '
+                     f'on the tool, from the contact up its axis ({100 * FORCE_SCALE:g} cm per '
+                     'N; blue: its moment)')
+    lines.append(f'<span style="color:{_css(PATH_COLOR)}">&#8212;</span> desired TCP path')
+    return ('<div id="hfic-legend" style="position:fixed;left:8px;bottom:8px;z-index:10;'
+            'padding:4px 8px;background:rgba(255,255,255,0.8);font:12px sans-serif;'
+            'border-radius:4px;line-height:1.5">' + "<br>".join(lines) + "</div>")
+
+
+def record_to_html(meshcat: Meshcat, path, title: str | None = None,
+                   contact: bool = True) -> int:
     """After a recorded run: publishes the recording and writes Meshcat's standalone page
     (`StaticHtml`, viewable offline) to `path`, titled `title` (e.g. the scenario and the
-    variant) in the browser's tab; returns its size in bytes."""
+    variant) in the browser's tab, with the legend of what it draws (`contact`: the contact
+    force too); returns its size in bytes."""
     publish_recording(meshcat)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -245,6 +310,8 @@ def record_to_html(meshcat: Meshcat, path, title: str | None = None) -> int:
     if title is not None:
         page = re.sub(r"<title>[^<]*</title>", f"<title>{html.escape(title)}</title>", page,
                       count=1)
+    end = page.rfind("</body>")
+    page = page[:end] + legend(contact) + page[end:]
     data = page.encode("utf-8")
     path.write_bytes(data)
     return len(data)
