@@ -257,14 +257,14 @@ def _compare(args) -> int:
     return _safety_exit(args, results)
 
 
-def _log_labels(paths: list[Path]) -> list[str]:
-    """A name per log: its file name without hfic's hash (and without the part that all
-    share, e.g. the scenario's name): tilt_hybrid_7734473a.npz, tilt_conventional_... ->
-    hybrid, conventional."""
+def _log_labels(paths: list[Path]) -> tuple[str, list[str]]:
+    """The name the logs share (the scenario's) and a name per log: the file names without
+    hfic's hash and without what they share: tilt_hybrid_7734473a.npz,
+    tilt_conventional_54979505.npz -> tilt; hybrid, conventional."""
     stems = [re.sub(r"_[0-9a-f]{8}$", "", p.stem) for p in paths]
     common = os.path.commonprefix(stems) if len(stems) > 1 else ""
     common = common[:common.rfind("_") + 1]
-    return [stem[len(common):] or stem for stem in stems]
+    return common.rstrip("_") or stems[0], [stem[len(common):] or stem for stem in stems]
 
 
 def _plot(args) -> int:
@@ -277,7 +277,8 @@ def _plot(args) -> int:
     from .station.results import SimulationResult
 
     paths = [Path(p) for p in args.logs]
-    labels = [n.strip() for n in args.labels.split(",")] if args.labels else _log_labels(paths)
+    stem, labels = _log_labels(paths)
+    labels = [n.strip() for n in args.labels.split(",")] if args.labels else labels
     if len(labels) != len(paths) or len(set(labels)) != len(labels) or not all(labels):
         raise ScenarioError(f"--labels {args.labels!r}: one distinct name per log "
                             f"({len(paths)} logs)" if args.labels else
@@ -292,7 +293,6 @@ def _plot(args) -> int:
             raise ScenarioError(f"{path}: not a log of hfic run or compare --save-logs "
                                 f"({type(e).__name__}: {e})") from None
     scenario = scenario_from_text(next(iter(results.values())).scenario_yaml)
-    stem = re.sub(r"_[0-9a-f]{8}$", "", paths[0].stem)
     drawn = scenario_hash(*labels, *(r.scenario_yaml for r in results.values()))
     figure = Path(args.out) / f"{stem}_plot_{drawn}.png"
     _check_output("--out", figure, overwrite=args.overwrite)

@@ -226,6 +226,15 @@ def test_screenshot_shows_the_robot(screenshot):
     assert coloured.sum() > 500, f"only {coloured.sum()} coloured pixels: no robot drawn"
 
 
+def _without_legend(rgb: np.ndarray) -> np.ndarray:
+    """The screenshot with the legend's corner (bottom left: its red and green glyphs, whose
+    anti-aliased edges read as orange) painted background grey."""
+    rgb = rgb.copy()
+    rgb[-LEGEND_BOX[1]:, :LEGEND_BOX[0]] = 0.5
+    return rgb
+
+
+LEGEND_BOX = (500, 75)  # [px] width, height of the legend at the bottom left, with a margin
 # The page of `hfic run --html` as a reader first sees it, in a 1200 x 800 window.
 FRAMED = (1200, 800)
 
@@ -257,6 +266,7 @@ def test_the_camera_frames_the_arm_the_path_and_the_force_arrow(framed):
     are in view."""
     _, rgb = framed
     assert rgb.shape[:2] == (FRAMED[1], FRAMED[0])
+    rgb = _without_legend(rgb)
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
     arm = (r > 0.6) & (g > 0.2) & (g < 0.6) & (b < 0.3)
     rows, cols = np.flatnonzero(arm.any(axis=1)), np.flatnonzero(arm.any(axis=0))
@@ -270,3 +280,62 @@ def test_the_camera_frames_the_arm_the_path_and_the_force_arrow(framed):
     assert box.mean() > 0.15  # the links themselves, not a few specks far apart
     assert rows[0] > 0 and cols[0] > 0 and cols[-1] < FRAMED[0] - 1  # not cut off
     assert arrow.sum() > 100 and path.sum() > 100
+
+
+# The Panda's page (issue 28): its upper links stand above their frames' origins, which the
+# camera once framed alone, and cut off at 1200 x 800. The arm is recoloured magenta in a copy
+# of the page so that its pixels are told from the grey background and the tool.
+_MAGENTA = """<script>
+// (Polled: the scene arrives after the page's own scripts; any link drawn later is caught.)
+setInterval(function() {
+  try {
+    viewer.scene_tree.find(["drake", "visualizer", "franka_panda"]).object.traverse(o => {
+      if (o.isMesh && !o.userData.magenta) {
+        o.material = o.material.clone();
+        o.material.color.setRGB(1, 0, 1);
+        if (o.material.emissive) o.material.emissive.setRGB(0.6, 0, 0.6);
+        o.material.needsUpdate = true;
+        o.userData.magenta = true;
+      }
+    });
+  } catch (e) {}
+}, 20);
+</script>"""
+
+
+@pytest.fixture(scope="module")
+def panda_page(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("panda")
+    page = folder / "panda.html"
+    assert main(["run", "panda/exp3_cylinder_fast", "--duration", "0.3", "--out", str(folder),
+                 "--html", str(page)]) == 0
+    html = page.read_text()
+    end = html.rfind("</body>")
+    (folder / "magenta.html").write_text(html[:end] + _MAGENTA + html[end:])
+    return folder, html
+
+
+@pytest.mark.parametrize("window", [FRAMED, (1024, 768)])
+def test_the_pandas_page_holds_the_whole_arm(panda_page, window):
+    folder, html = panda_page
+    png = folder / f"shot_{window[0]}.png"
+    run = _run_chromium(folder, f"panda{window[0]}", (folder / "magenta.html").as_uri(),
+                        SCREENSHOT_TIMEOUT, f"--screenshot={png}", window=window)
+    assert png.is_file(), f"no screenshot (exit {run.returncode}):\n{run.stderr[-3000:]}"
+    rgb = image.imread(png)[..., :3]
+    assert rgb.shape[:2] == (window[1], window[0])
+    r, g, b = (c for c in np.moveaxis(_without_legend(rgb), -1, 0))
+    arm = (r > 0.5) & (b > 0.5) & (g < 0.3)
+    assert arm.sum() > 5000, f"only {arm.sum()} magenta pixels: the arm was not recoloured"
+    rows, cols = np.flatnonzero(arm.any(axis=1)), np.flatnonzero(arm.any(axis=0))
+    print(f"arm rows {rows[0]}..{rows[-1]}, columns {cols[0]}..{cols[-1]} of {window}")
+    assert rows[0] > 0 and rows[-1] < window[1] - 1, "the arm is cut off at the top or bottom"
+    assert cols[0] > 0 and cols[-1] < window[0] - 1, "the arm is cut off at a side"
+    assert (cols[-1] - cols[0] + 1) / window[0] >= 1 / 3  # framed, not a speck far away
+
+
+def test_every_drawn_arrow_is_named_in_the_page(panda_page):
+    _, html = panda_page
+    legend = re.search(r'<div id="hfic-legend"[^>]*>(.*?)</div>', html)[1]
+    assert "F_des, the desired force (1 cm per N)" in legend
+    assert "contact force on the tool" in legend and "desired TCP path" in legend

@@ -89,9 +89,15 @@ def test_path_off_the_table_is_reported_at_load():
 
 
 ONE_OF_EVERYTHING = Path(__file__).parent / "scenarios" / "one_of_everything.yaml"
-# What each arm puts on top of every variant: the file's own arm, and the Panda with its own
-# torque loop (ideal: no published drive parameters) in place of the variants' choices.
-ON_EACH_ARM = {"lwr4plus": "", "panda": "robot: {arm: !Panda {}}\ntorque_loop: null"}
+# What each arm puts on top of every variant: the file's own arm, the Panda with its own
+# torque loop (ideal: no published drive parameters) in place of the variants' choices, and an
+# arm from a file.
+ON_EACH_ARM = {"lwr4plus": "", "panda": "robot: {arm: !Panda {}}\ntorque_loop: null",
+               # An arm of one's own: the Panda's model given as a file.
+               "armfromfile": "robot: {arm: !ArmFromFile {model: "
+               "package://hfic_drake/franka_panda.sdf, base_frame: panda_link0, flange_frame: "
+               "panda_flange, tool_mount_deg: 180.0, q0_deg: [0.0, 1.0, 0.0, -124.0, 0.0, 126.0, "
+               "0.0]}}\ntorque_loop: null"}
 
 
 def _schema_tags(schema, seen=None) -> set[str]:
