@@ -2,17 +2,23 @@
 
     hfic run [SCENARIO] [--scenario-text YAML] [--duration S] [--out DIR] [--strict]
              [--graphviz FILE] [--json FILE] [--meshcat [--meshcat-port P]] [--html FILE]
-    hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
-             [--out DIR] [--json FILE] [--html DIR] [--strict]
+    hfic compare [SCENARIO] [--scenario-text YAML] [--duration S] [--variants A,B]
+             [--out DIR] [--json FILE] [--html DIR] [--save-logs] [--strict]
              [--workers N | --scheduler ADDRESS]
-    hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--scales S1,S2,...]
+    hfic speed-limit [SCENARIO] [--scenario-text YAML] [--variants A,B] [--scales S1,S2,...]
              [--ratio FASTER,SLOWER] [--out DIR] [--json FILE]
              [--workers N | --scheduler ADDRESS]
+    hfic check [SCENARIO] [--scenario-text YAML] [--duration S] [--variant NAME] [--print]
+    hfic plot LOG... [--labels A,B] [--out DIR] [--html DIR]
     hfic sweep SWEEP_FILE [--out DIR] [--duration S] [--run-timeout S] [--resume]
-             [--best METRIC [--maximize] [--valid-only]] [--workers N | --scheduler ADDRESS]
+             [--best METRIC [--maximize]] [--all-runs] [--workers N | --scheduler ADDRESS]
     hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
-             [--maximize]
-    hfic schema [--markdown]
+             [--maximize] [--all-runs]
+    hfic list
+    hfic schema [--arm lwr4plus|panda] [--markdown]
+    hfic --version
+
+SCENARIO (and SWEEP_FILE) is a file, or a shipped one's name from any folder (`hfic list`).
 
 Outputs (docs/cli.md, "Where results go"): the names hfic chooses carry a short hash of the
 effective scenario (`out/<scenario>_<controller>_<hash>.npz`), so different runs never share

@@ -2,7 +2,7 @@
 # same grid (the same tuning budget) as the conventional baseline's
 # exp3_conventional_pi_tuning.yaml, and the same choice: the lowest force RMS error among
 # the runs with no contact-loss phase that stay inside the robot's envelope.
-#   hfic sweep diagrams/sweeps/exp3_hybrid_pi_tuning.yaml --best force_rms_error_N --valid-only
+#   hfic sweep diagrams/sweeps/exp3_hybrid_pi_tuning.yaml --best force_rms_error_N
 # `python -m hfic_drake.reproduction --tune` widens the grid past an outer edge that the
 # choice lies on, the same for every sweep (REPRODUCTION.md, section Tuning).
 scenario: ../exp3_cylinder_fast.yaml

@@ -4,7 +4,7 @@
 # inside the robot's envelope) on the second arm; with panda_exp3_hybrid_pi_tuning.yaml the same
 # tuning budget for both. Run by
 # `python -m hfic_drake.reproduction --tune` (with the edge rule); the scenario carries its choice.
-#   hfic sweep diagrams/sweeps/panda_exp3_conventional_pi_tuning.yaml --best force_rms_error_N --valid-only
+#   hfic sweep diagrams/sweeps/panda_exp3_conventional_pi_tuning.yaml --best force_rms_error_N
 scenario: ../panda/exp3_cylinder_fast.yaml
 variants: [conventional_pi]
 grid:

@@ -3,7 +3,7 @@
 # `conventional_damped`). Chosen: the lowest force RMS error among the runs with no
 # contact-loss phase that stay inside the robot's envelope. The hybrid controller's optional
 # PI (20) gets the same grid: sim1_hybrid_pi_tuning.yaml.
-#   hfic sweep diagrams/sweeps/sim1_conventional_pi_tuning.yaml --best force_rms_error_N --valid-only
+#   hfic sweep diagrams/sweeps/sim1_conventional_pi_tuning.yaml --best force_rms_error_N
 # `python -m hfic_drake.reproduction --tune` widens the grid past an outer edge that the
 # choice lies on, the same for every sweep (REPRODUCTION.md, section Tuning).
 scenario: ../sim1_circle_flat.yaml
