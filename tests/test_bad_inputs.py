@@ -71,8 +71,13 @@ BAD_INPUTS = {
                                    "'package://hfic_drake/table.sdf'}}"), "'robot.arm'"),
     "arm_without_tag": (_text("robot: {arm: {nullspace_joint: 2}}"),
                         "'robot.arm' needs a tag to choose its kind, one of !Lwr4Plus, !Panda"),
-    "arm_flange_frame_missing": (_text("robot: {arm: !Panda {flange_frame: lwr_flange}}"),
+    "arm_flange_frame_missing": (_text("robot: {arm: !Panda {flange_frame: no_flange}}"),
                                  "'robot.arm' / 'robot.tool_model'"),
+    "arm_frame_of_the_other_arm": (_text("robot: {arm: !Panda {flange_frame: lwr_flange}}"),
+                                   "'robot.arm' is !Panda but its flange_frame 'lwr_flange' "
+                                   "is !Lwr4Plus's"),
+    "arm_from_file_without_model": (_text("robot: {arm: !ArmFromFile {base_frame: b}}"),
+                                    "'robot.arm.model' is required for !ArmFromFile"),
     # Drake's plant settings.
     "contact_model": (_text("plant_config: {contact_model: magic}"),
                       "'plant_config.contact_model' = 'magic'"),

@@ -328,7 +328,7 @@ class SweepResult:
         self.rows = {}
         if self.runs.is_dir():
             for path in sorted(self.runs.glob("*.json")):
-                row = json.loads(path.read_text())
+                row = _judged(json.loads(path.read_text()))
                 self.rows[row["key"]] = row
         planned = {p.key for p in sweep.points}
         foreign = [k for k in self.rows if k not in planned]
@@ -388,10 +388,7 @@ class SweepResult:
         rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
         columns = (["key", "index", "variant"] + info["parameters"] + info["metrics"] +
                    ["status", "valid", "error", "wall_time_s", "realtime_factor"])
-        for row in rows:  # (runs stored before `valid` existed are judged by their metrics)
-            if "valid" not in row and all(m in row for m in VALIDITY_METRICS):
-                row["valid"] = run_is_valid(row)
-        frame = pd.DataFrame(rows, columns=columns)
+        frame = pd.DataFrame(list(map(_judged, rows)), columns=columns)
         frame = frame.sort_values("index", kind="stable").reset_index(drop=True)
         frame.attrs.update(info)
         return frame
@@ -476,13 +473,23 @@ def run_is_valid(outcome: dict) -> bool:
         bool(outcome.get("within_envelope"))
 
 
+def _judged(row: dict) -> dict:
+    """A stored run's row, with `valid` from its metrics if it was stored before the column
+    existed (and has them)."""
+    if "valid" not in row and all(m in row for m in VALIDITY_METRICS):
+        row = {**row, "valid": run_is_valid(row)}
+    return row
+
+
 def best_points(frame, metric: str, maximize: bool = False, valid_only: bool = False):
     """Per variant, the `ok` row with the lowest (or highest) `metric`; with `valid_only`,
     among the runs with no contact-loss phase that stay inside the robot's envelope (the
     tuning criterion of the reproduction's baselines)."""
     ok = frame[frame["status"] == "ok"].dropna(subset=[metric])
-    if valid_only:
-        ok = ok[ok["valid"] == True]  # noqa: E712 -- (NaN: a stored run without the metrics)
+    if valid_only:  # (a table built by hand may lack the column: judged by its metrics)
+        valid = ok["valid"] == True if "valid" in ok.columns else \
+            ok.apply(lambda row: run_is_valid(row.to_dict()), axis=1)  # noqa: E712
+        ok = ok[valid.astype(bool)]
     if ok.empty:
         return ok
     index = (ok.groupby("variant", sort=False)[metric].idxmax() if maximize else
