@@ -593,7 +593,8 @@ def _version() -> str:
 
 def _add_scenario_arguments(parser):
     parser.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO),
-                        help="scenario YAML file (default: diagrams/approach_flat.yaml)")
+                        help="a scenario file, or a shipped scenario's name from any folder "
+                        "(hfic list; default: approach_flat)")
     parser.add_argument("--scenario-text", default="",
                         help="YAML applied on top of the file, e.g. 'duration: 1.0'")
     parser.add_argument("--duration", type=float, default=None,
