@@ -16,6 +16,8 @@
              [--maximize] [--all-runs]
     hfic list
     hfic schema [--arm lwr4plus|panda] [--markdown]
+    hfic reproduce [--tune] [--run [--only NAMES]] [--budget] [--robustness] [--workers N]
+             [--check]
     hfic --version
 
 SCENARIO (and SWEEP_FILE) is a file, or a shipped one's name from any folder (`hfic list`).
@@ -837,6 +839,11 @@ def main(argv=None) -> int:
     listing = commands.add_parser("list", help="the shipped scenarios and sweeps, a line each "
                                   "(run them by name from any folder)")
     listing.set_defaults(func=_list)
+    from .studies import command as studies  # (argparse only: the studies load on use)
+
+    reproduce = commands.add_parser("reproduce", help=studies.HELP, description=studies.HELP)
+    studies.add_arguments(reproduce)
+    reproduce.set_defaults(func=studies.run)
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _sweep_plot_parser().parse_args(argv[2:]) if argv[:2] == ["sweep", "plot"] else \
         parser.parse_args(argv)
