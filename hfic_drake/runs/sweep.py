@@ -16,6 +16,7 @@ import itertools
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -26,6 +27,7 @@ from ..scenario.loader import (differences, dump_scenario, load_yaml, read_scena
                               scenario_from_text)
 from ..scenario.schema import Scenario, UserError
 from ..station.preflight import load_scenario
+from ..station.simulation import TenthLines
 from .compare import variant_scenario
 
 @dc.dataclass
@@ -305,11 +307,11 @@ class SweepResult:
         self.runs = self.folder / "runs"
         self.sweep = sweep
         self.columns = (["key", "index", "variant"] + sweep.parameters + sweep.metrics +
-                        ["status", "error", "wall_time_s", "realtime_factor"])
+                        ["status", "valid", "error", "wall_time_s", "realtime_factor"])
         self.rows = {}
         if self.runs.is_dir():
             for path in sorted(self.runs.glob("*.json")):
-                row = json.loads(path.read_text())
+                row = _judged(json.loads(path.read_text()))
                 self.rows[row["key"]] = row
         planned = {p.key for p in sweep.points}
         foreign = [k for k in self.rows if k not in planned]
@@ -332,7 +334,8 @@ class SweepResult:
         row = {"key": point.key, "index": point.index, "variant": point.variant,
                **point.params,
                **{m: outcome.get(m, float("nan")) for m in self.sweep.metrics},
-               "status": outcome["status"], "error": outcome["error"],
+               "status": outcome["status"], "valid": run_is_valid(outcome),
+               "error": outcome["error"],
                "wall_time_s": outcome["wall_time_s"],
                "realtime_factor": outcome.get("realtime_factor", float("nan"))}
         _write_atomic(self.runs / f"{point.key}.json",
@@ -367,8 +370,8 @@ class SweepResult:
         info = json.loads(info_path.read_text())
         rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
         columns = (["key", "index", "variant"] + info["parameters"] + info["metrics"] +
-                   ["status", "error", "wall_time_s", "realtime_factor"])
-        frame = pd.DataFrame(rows, columns=columns)
+                   ["status", "valid", "error", "wall_time_s", "realtime_factor"])
+        frame = pd.DataFrame(list(map(_judged, rows)), columns=columns)
         frame = frame.sort_values("index", kind="stable").reset_index(drop=True)
         frame.attrs.update(info)
         return frame
@@ -403,8 +406,12 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
                                key=f"hfic-run-{p.key}", pure=False)
         futures[future] = p
     failed = ran = 0
+    name = Path(sweep.source).stem
     bar = tqdm(total=len(sweep.points), initial=skipped, unit="run", disable=not progress,
-               dynamic_ncols=True, desc=Path(sweep.source).stem)
+               dynamic_ncols=True, desc=name) if sys.stderr.isatty() or not progress else \
+        TenthLines(len(sweep.points), skipped, time.perf_counter(), lambda n, total, percent,
+                   wall: f"{name}: {n:.0f}/{total} runs ({percent} %), {failed} failed, wall "
+                   f"{wall:.0f} s")  # (off a terminal: a line per tenth)
     pending = set(futures)
     interrupted = False
     try:
@@ -441,13 +448,31 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
 VALIDITY_METRICS = ("contact_loss_count", "within_envelope")
 
 
+def run_is_valid(outcome: dict) -> bool:
+    """Whether a run counts (the `valid` column): it finished (`ok`) with no contact-loss
+    phase, inside the robot's envelope (no joint at its velocity limit, no commanded torque
+    at its limit, no safety stop: metrics.comparison_metrics' `within_envelope`)."""
+    return outcome.get("status") == "ok" and outcome.get("contact_loss_count") == 0 and \
+        bool(outcome.get("within_envelope"))
+
+
+def _judged(row: dict) -> dict:
+    """A stored run's row, with `valid` from its metrics if it was stored before the column
+    existed (and has them)."""
+    if "valid" not in row and all(m in row for m in VALIDITY_METRICS):
+        row = {**row, "valid": run_is_valid(row)}
+    return row
+
+
 def best_points(frame, metric: str, maximize: bool = False, valid_only: bool = False):
     """Per variant, the `ok` row with the lowest (or highest) `metric`; with `valid_only`,
     among the runs with no contact-loss phase that stay inside the robot's envelope (the
     tuning criterion of the reproduction's baselines)."""
     ok = frame[frame["status"] == "ok"].dropna(subset=[metric])
-    if valid_only:
-        ok = ok[(ok["contact_loss_count"] == 0) & ok["within_envelope"].astype(bool)]
+    if valid_only:  # (a table built by hand may lack the column: judged by its metrics)
+        valid = ok["valid"] == True if "valid" in ok.columns else \
+            ok.apply(lambda row: run_is_valid(row.to_dict()), axis=1)  # noqa: E712
+        ok = ok[valid.astype(bool)]
     if ok.empty:
         return ok
     index = (ok.groupby("variant", sort=False)[metric].idxmax() if maximize else

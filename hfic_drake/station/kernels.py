@@ -23,7 +23,7 @@ import numpy as np
 from ..control import laws  # noqa: F401
 from ..model import motion, rigid_body_terms, surfaces, task_space  # noqa: F401
 from ..model.arm import ArmDynamics
-from ..model.compiled import WarmUpSample, warm_up_all
+from ..model.compiled import KERNELS, WarmUpSample, warm_up_all
 from ..model.surfaces import SurfaceGeometry
 from ..systems import observer, safety  # noqa: F401
 
@@ -41,3 +41,15 @@ def load_kernels(dynamics: ArmDynamics, surface: SurfaceGeometry, nullspace_join
                              ts=ts))
     if gc.get_freeze_count() == 0:
         gc.freeze()
+
+
+def kernels_cached() -> bool:
+    """Whether numba's cache holds every kernel for the sources as they are: false after
+    an install or an update, when the first `load_kernels` compiles them all (about a
+    minute on a free core, once; later processes load them in about a second). Read from
+    numba's cache index, whose stamp is the source file's; where that cannot be read it
+    answers true (nothing is announced)."""
+    try:
+        return all(bool(d._cache._cache_file._load_index()) for d in KERNELS.values())
+    except (AttributeError, OSError):  # (numba's private layout changed)
+        return True

@@ -345,7 +345,8 @@ def arm_section(arm: Arm, tables: dict, results: Path) -> list[str]:
                                               for a, o in zip(arm.experiments, own)) + " |")
     for name in arm.scenarios:
         lines += ["", f"### {name}", "", f"Figure: `reproduction/{name}.png`.", "", "```",
-                  format_comparison(load(results, name)), "```"]
+                  format_comparison(load(results, name), pad_in_metres=True),
+                  "```"]
     if arm.speed is not None:
         lines += ["", f"### Speed curves of {arm.speed}", "",
                   f"Figure: `reproduction/{arm.speed}_speed_curves.png`.", "", "```",
@@ -440,7 +441,8 @@ def render(results: Path = RESULTS, arms=ARMS) -> str:
         lines += arm_section(arm, tables, results)
     lines += ["## Tables", ""]
     for name in EXPERIMENTS.values():
-        lines += [f"### {name}", "", "```", format_comparison(load(results, name)), "```", ""]
+        lines += [f"### {name}", "", "```",
+                  format_comparison(load(results, name), pad_in_metres=True), "```", ""]
     return "\n".join(lines)
 
 
