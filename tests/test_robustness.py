@@ -17,7 +17,7 @@ from hfic_drake.runs.sweep import RandomSamples, Range, SweepSpec, draw_samples,
 from hfic_drake.scenario.loader import dump_scenario
 from hfic_drake.scenario.overrides import copy_field, get_field
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.scenario.schema import UserError
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.studies import budget, preset, robustness, runner
 
@@ -58,7 +58,7 @@ def test_integer_ranges_draw_whole_numbers_inside_the_range():
     ("  samples: 2\n", ["neither 'ranges' nor 'normal'"]),
 ])
 def test_malformed_draws_are_refused_naming_the_key(tmp_path, text, words):
-    with pytest.raises(ScenarioError) as error:
+    with pytest.raises(UserError) as error:
         load_sweep(_write_sweep(tmp_path, text))
     assert all(w in str(error.value) for w in words), str(error.value)
 
@@ -237,3 +237,13 @@ def test_the_budget_the_factors_and_the_draws_read_one_list_of_imperfections(mon
     draws = robustness.monte_carlo_draws()
     assert "robot.joint_friction.scale" in draws[0]
     assert np.std([d["robot.joint_friction.scale"] for d in draws]) > 0.5  # std: the preset's 1
+
+
+def test_every_run_of_the_study_is_stored_under_its_key():
+    """`--robustness` finds every run of the study in reproduction/ and runs none again (a
+    change of the schema or of run_key that moves the keys fails here)."""
+    from hfic_drake.studies.catalog import RESULTS
+
+    for part in robustness.parts():
+        stored = {p.stem for p in (RESULTS / "robustness" / part.name / "runs").glob("*.json")}
+        assert stored == {p.key for p in part.sweep.points}, part.name

@@ -15,7 +15,7 @@ from pydrake.common.schema import Transform
 from hfic_drake.runs.compare import variant_scenario
 from hfic_drake.scenario.loader import Tagged, TaggedLoader, apply_scenario_text
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import Scenario, ScenarioError
+from hfic_drake.scenario.schema import Scenario, UserError
 from hfic_drake.station.builder import build_diagram
 from hfic_drake.station.preflight import check_models
 from hfic_drake.station.preflight import load_scenario
@@ -42,7 +42,7 @@ MALFORMED = {
     "unknown_nested_key.yaml": ("controller: !HybridForceImpedance\n  force_pi: {k_p: 3}\n",
                                 "controller.force_pi.k_p"),
     "wrong_type.yaml": ("duration: three seconds\n", "'duration' must be a number"),
-    "bad_tag.yaml": ("surface: !Sphere {}\n", "unknown tag !Sphere"),
+    "bad_tag.yaml": ("surface: !Torus {}\n", "unknown tag !Torus"),
     "out_of_range.yaml": ("controller: !Conventional\n  kp: -1.0\n", "'controller.kp'"),
     "bad_list.yaml": ("robot:\n  arm: !Panda {q0_deg: [0, 1, 2]}\n", "robot.arm.q0_deg"),
     "plant_key.yaml": ("plant_config:\n  time_stepp: 0.001\n", "plant_config.time_stepp"),
@@ -55,7 +55,7 @@ def test_malformed_scenarios_name_the_key(tmp_path, name):
     text, expected = MALFORMED[name]
     path = tmp_path / name
     path.write_text(text)
-    with pytest.raises(ScenarioError) as error:
+    with pytest.raises(UserError) as error:
         load_scenario(path)
     message = str(error.value)
     assert str(path) in message or "scenario" in message
@@ -63,7 +63,7 @@ def test_malformed_scenarios_name_the_key(tmp_path, name):
 
 
 def test_missing_file_is_reported(tmp_path):
-    with pytest.raises(ScenarioError, match="no such scenario file"):
+    with pytest.raises(UserError, match="no such scenario file"):
         load_scenario(tmp_path / "nope.yaml")
 
 
@@ -79,19 +79,25 @@ def test_scenario_text_applies_on_top(tmp_path):
 def test_unreachable_path_is_reported_before_simulating():
     scenario = load_scenario(diagrams_dir() / "approach_flat.yaml",
                              "surface: !Plane {X_WS: {translation: [1.5, 0.0, 0.25]}}")
-    with pytest.raises(ScenarioError, match="not reachable"):
+    with pytest.raises(UserError, match="not reachable"):
         build_diagram(scenario)
 
 
 def test_path_off_the_table_is_reported_at_load():
-    with pytest.raises(ScenarioError, match="'path' leaves the surface"):
+    with pytest.raises(UserError, match="'path' leaves the surface"):
         load_scenario(diagrams_dir() / "approach_flat.yaml", "path: !Hold {uv: [1.5, 0.0]}")
 
 
 ONE_OF_EVERYTHING = Path(__file__).parent / "scenarios" / "one_of_everything.yaml"
-# What each arm puts on top of every variant: the file's own arm, and the Panda with its own
-# torque loop (ideal: no published drive parameters) in place of the variants' choices.
-ON_EACH_ARM = {"lwr4plus": "", "panda": "robot: {arm: !Panda {}}\ntorque_loop: null"}
+# What each arm puts on top of every variant: the file's own arm, the Panda with its own
+# torque loop (ideal: no published drive parameters) in place of the variants' choices, and an
+# arm from a file.
+ON_EACH_ARM = {"lwr4plus": "", "panda": "robot: {arm: !Panda {}}\ntorque_loop: null",
+               # An arm of one's own: the Panda's model given as a file.
+               "armfromfile": "robot: {arm: !ArmFromFile {model: "
+               "package://hfic_drake/franka_panda.sdf, base_frame: panda_link0, flange_frame: "
+               "panda_flange, tool_mount_deg: 180.0, q0_deg: [0.0, 1.0, 0.0, -124.0, 0.0, 126.0, "
+               "0.0]}}\ntorque_loop: null"}
 
 
 def _schema_tags(schema, seen=None) -> set[str]:

@@ -2,6 +2,7 @@
 runs, error / timeout rows, a killed worker, interrupt and resume) and the plots. Every
 sweep here is a few runs of 0.5 s or less of the circle on the table (no approach)."""
 
+import dataclasses as dc
 import json
 import os
 import signal
@@ -17,12 +18,13 @@ import pytest
 from hfic_drake.analysis.metrics import comparison_metrics
 from hfic_drake.cli import main
 from hfic_drake.runs.compare import compare, speed_curves, variant_scenario
-from hfic_drake.runs.executor import SINGLE_THREADED, dask_client, scenario_from_text
-from hfic_drake.runs.sweep import SweepResult, load_sweep, metric_names, run_sweep
-from hfic_drake.scenario.loader import dump_scenario
+from hfic_drake.runs.executor import SINGLE_THREADED, dask_client
+from hfic_drake.runs.sweep import (SweepResult, load_sweep, make_point, metric_names, run_key,
+                                   run_sweep)
+from hfic_drake.scenario.loader import dump_scenario, scenario_from_text
 from hfic_drake.scenario.overrides import with_overrides
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.scenario.schema import Scenario, UserError
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.station.results import scenario_hash
 from hfic_drake.station.simulation import simulate
@@ -72,7 +74,7 @@ def test_with_overrides_sets_nested_fields_and_list_elements():
     ({"impedance.damping_ratio": 3.0}, ["'impedance.damping_ratio'", "allowed (0.0, 2.0]"]),
 ])
 def test_with_overrides_errors_name_the_path_and_what_is_allowed(overrides, words):
-    with pytest.raises(ScenarioError) as e:
+    with pytest.raises(UserError) as e:
         with_overrides(load_scenario(CIRCLE), overrides, "here")
     assert str(e.value).startswith("here: ")
     for word in words:
@@ -87,7 +89,7 @@ def test_dumped_scenarios_read_back_equal(path):
     scenario = load_scenario(path)
     for name in scenario.variants:
         text = dump_scenario(variant_scenario(scenario, name))
-        back = scenario_from_text(text)
+        back = scenario_from_text(text, dumped=True)
         assert dump_scenario(back) == text
         assert (back.approach is None) == (scenario.approach is None)
 
@@ -223,7 +225,7 @@ def test_finished_sweep_rerun_does_no_work(grid_2d, client):
 def test_a_folder_of_another_sweep_is_refused(grid_2d, tmp_path):
     _, out = grid_2d
     other = write_sweep(tmp_path, "grid: {speed_scale: [1.0]}\nduration: 0.5\n")
-    with pytest.raises(ScenarioError, match="runs of another sweep"):
+    with pytest.raises(UserError, match="runs of another sweep"):
         run_sweep(load_sweep(other), out, client=None, progress=False)
 
 
@@ -273,6 +275,68 @@ def test_plot_writes_lines_of_a_1d_grid(faults):
                  "--metric", "tracking_rms_error_m"]) == 0
     png, = out.glob("plot_tracking_rms_error_m_max_jbar_condition_*.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+# The Panda on a table tilted 15 deg, 15 N along a circle (issue 28): the hybrid law's force PI
+# with K_fi = 300 1/s oscillates off the surface (12 contact-loss phases in 1.5 s), 0 does not.
+TILTED = """robot: {arm: !Panda {}}
+surface: !Plane
+  X_WS: {translation: [0.55, 0.0, 0.25], rotation: !Rpy {deg: [15.0, 0.0, 0.0]}}
+controller: !HybridForceImpedance {}
+approach: null
+path: !Circle {radius: 0.08, peak_speed: 0.4, revolutions: 1.0, ramp_time: 0.4}
+desired_force: !ConstantForce {value: 15.0}
+"""
+
+
+@pytest.fixture(scope="module")
+def unstable(client, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("unstable")
+    (folder / "tilted.yaml").write_text(TILTED)
+    path = write_sweep(folder, "scenario: tilted.yaml\nvariants: [hybrid]\n"
+                       "grid: {controller.force_pi.ki: [0.0, 300.0]}\nduration: 1.2\n")
+    run_sweep(load_sweep(path), folder / "out", client, progress=False)
+    return path, folder / "out"
+
+
+def test_an_unstable_run_is_ok_but_not_valid_and_no_pick_takes_it(unstable, capsys):
+    from hfic_drake.analysis.sweep_figures import pareto_points
+    from hfic_drake.runs.sweep import best_points
+
+    path, out = unstable
+    table = SweepResult.load(out)
+    assert list(table["status"]) == ["ok", "ok"]
+    stable, wild = table.iloc[0], table.iloc[1]
+    assert wild["contact_loss_count"] >= 3 and wild["force_rms_error_N"] > 5.0
+    assert stable["contact_loss_count"] == 0 and stable["force_rms_error_N"] < 1.0
+    assert list(table["valid"]) == [True, False]
+    # Ranked by a metric the oscillation wins (the largest TCP speed), the valid run still
+    # is the pick, and it alone is on the Pareto front; --all-runs takes the other.
+    fastest = dict(metric="peak_tcp_speed_m_s", maximize=True)
+    assert wild["peak_tcp_speed_m_s"] > stable["peak_tcp_speed_m_s"]
+    assert list(best_points(table, **fastest, valid_only=True)["controller.force_pi.ki"]) \
+        == [0.0]
+    assert list(best_points(table, **fastest)["controller.force_pi.ki"]) == [300.0]
+    pair = ("force_rms_error_N", "peak_tcp_speed_m_s")
+    assert list(pareto_points(table, *pair, maximize=pair[1:])["controller.force_pi.ki"]) \
+        == [0.0]
+    assert 300.0 in list(pareto_points(table, *pair, maximize=pair[1:], all_runs=True)
+                         ["controller.force_pi.ki"])
+    # The command says so, and ranks the valid runs (the runs are there: none is redone).
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    printed = capsys.readouterr().out
+    assert "1 of the 2 ok runs are valid" in printed
+    assert f"not valid hybrid controller.force_pi.ki=300: {wild['contact_loss_count']:g} " \
+        "contact-loss phases" in printed
+    assert "among the valid runs" in printed.split("best point")[1]
+
+
+def test_log_spaced_values_are_drawn_on_a_log_axis():
+    from hfic_drake.analysis.sweep_figures import log_spaced
+
+    assert log_spaced([0, 10, 30, 100, 300]) and log_spaced([1e-3, 1e-2, 1e-1])
+    assert not log_spaced([0, 0.3, 1]) and not log_spaced(list(range(1, 12)))
+    assert not log_spaced([0.0, 10.0, 20.0, 30.0])
 
 
 def test_a_run_past_the_timeout_is_a_timeout_row(client, tmp_path):
@@ -420,3 +484,21 @@ def test_best_points_among_valid_runs_skip_losses_and_runs_outside_the_envelope(
     assert best_points(frame, "force_rms_error_N")["controller.kp"].tolist() == [3.0]
     assert best_points(frame, "force_rms_error_N", valid_only=True)[
         "controller.kp"].tolist() == [0.0]
+
+
+def test_a_run_key_survives_a_field_added_with_its_default():
+    """A stored run's key is of the scenario's differences from the schema's defaults: a
+    schema that gains a field keeps every key while the field holds its default, and a run
+    that sets it gets another key."""
+    base = variant_scenario(load_scenario(diagrams_dir() / "exp3_cylinder_fast.yaml"),
+                            "conventional")
+    key = make_point(0, "conventional", {}, base).key
+    extended = dc.make_dataclass("Scenario", [("new_knob", float, dc.field(default=1.0))],
+                                 bases=(Scenario,))
+    grown = extended(**{f.name: getattr(base, f.name) for f in dc.fields(base)})
+    assert run_key(grown, "conventional") == key
+    assert run_key(dc.replace(grown, new_knob=2.0), "conventional") != key
+    # What the run simulates changes it; the other variants' texts do not.
+    assert run_key(dc.replace(base, duration=base.duration + 1.0), "conventional") != key
+    assert run_key(dc.replace(base, variants={}), "conventional") == key
+    assert run_key(base, "hybrid") != key

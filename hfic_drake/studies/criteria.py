@@ -12,6 +12,7 @@ import ast
 import dataclasses as dc
 import operator
 
+from ..analysis.speed_study import onset_text
 from .catalog import ARMS, COMMAND, SEED_LOSS_ONSET, SPEED, SPEED_SCALES, SPEED_VARIANTS, Arm
 from .tables import has
 from .tuning import tuned_text
@@ -216,13 +217,6 @@ def _baseline_reason(table, hybrid: str = "hybrid") -> str:
             f"{hybrid} controller's force RMS error ({h:.3f} N)"
             + (f"; {', '.join(outside)} left the robot's envelope (joint velocity at its "
                f"limit)" if outside else ""))
-
-
-def onset_text(o) -> str:
-    if o is None:
-        return "none on the grid"
-    return (f"scale {o.speed_scale:.2f}: ||qdot|| {o.joint_speed_norm_rad_s:.2f} rad/s, TCP "
-            f"{o.tcp_speed_m_s:.3f} m/s, {o.tcp_angular_speed_rad_s:.2f} rad/s")
 
 
 def fig8_criteria(alias: str) -> list[str]:

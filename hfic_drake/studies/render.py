@@ -5,7 +5,7 @@ force error budget, the robustness study, each further arm's section, and the ta
 from pathlib import Path
 
 from ..analysis.report import format_comparison
-from ..analysis.speed_study import Onset, curves_from_dict, format_speed_curves
+from ..analysis.speed_study import Onset, curves_from_dict, format_speed_curves, onset_text
 from . import robustness
 from .budget import format_budget
 from .catalog import (ARMS, BUDGET, COMMAND, DIFFERENCES, EXPERIMENTS, FACTORS_TABLE,
@@ -13,7 +13,7 @@ from .catalog import (ARMS, BUDGET, COMMAND, DIFFERENCES, EXPERIMENTS, FACTORS_T
                       SENSITIVITY_HYBRID, SENSITIVITY_HYBRID_SCALES, SENSITIVITY_SCALES, SPEED,
                       TITLES, Arm, all_tables, speed_table, tuning_sweeps)
 from .criteria import (DEGRADES, NO, RECOVERS, ROBUSTNESS_COMMAND, UNDECIDED, UNDECIDED_RULE,
-                       YES, claims, onset_text, robustness_criteria)
+                       YES, claims, robustness_criteria)
 from .preset import IMPERFECTIONS, PRESET, drawn_fields
 from .tables import LikeForLike, has, like_for_like, load, stored_curves, stored_tables
 from .tuning import scenario_gains, tuned_gains, tuning_grid
@@ -345,7 +345,8 @@ def arm_section(arm: Arm, tables: dict, results: Path) -> list[str]:
                                               for a, o in zip(arm.experiments, own)) + " |")
     for name in arm.scenarios:
         lines += ["", f"### {name}", "", f"Figure: `reproduction/{name}.png`.", "", "```",
-                  format_comparison(load(results, name)), "```"]
+                  format_comparison(load(results, name), pad_in_metres=True),
+                  "```"]
     if arm.speed is not None:
         lines += ["", f"### Speed curves of {arm.speed}", "",
                   f"Figure: `reproduction/{arm.speed}_speed_curves.png`.", "", "```",
@@ -440,7 +441,8 @@ def render(results: Path = RESULTS, arms=ARMS) -> str:
         lines += arm_section(arm, tables, results)
     lines += ["## Tables", ""]
     for name in EXPERIMENTS.values():
-        lines += [f"### {name}", "", "```", format_comparison(load(results, name)), "```", ""]
+        lines += [f"### {name}", "", "```",
+                  format_comparison(load(results, name), pad_in_metres=True), "```", ""]
     return "\n".join(lines)
 
 
