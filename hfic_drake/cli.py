@@ -172,7 +172,7 @@ def _source(args) -> str:
 
 def _variants(args, scenario):
     if not scenario.variants:  # (nothing to run: a clear error before any simulation)
-        raise ScenarioError(f"{_source(args)}: 'variants' is empty; hfic {args.command} runs "
+        raise UserError(f"{_source(args)}: 'variants' is empty; hfic {args.command} runs "
                             "the scenario's variants: give at least one (a name and the "
                             "YAML applied on top), or run the scenario itself with hfic run")
     if not args.variants:

@@ -193,7 +193,7 @@ def load_sweep(path, duration: float | None = None,
     base = load_scenario(path.parent / spec.scenario)
     variants = spec.variants or list(base.variants)
     if not variants:
-        raise ScenarioError(f"{source}: 'variants' is empty and {spec.scenario} has no "
+        raise UserError(f"{source}: 'variants' is empty and {spec.scenario} has no "
                             "variants: nothing to run; name variants of the scenario")
     unknown = [v for v in variants if v not in base.variants]
     if unknown:
