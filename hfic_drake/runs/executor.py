@@ -216,7 +216,7 @@ def serve(fd: int) -> None:
     while True:
         try:
             name, args = connection.recv()
-        except EOFError:
+        except (EOFError, OSError):  # the worker closed the connection, or is gone
             return
         module, _, function = name.partition(":")
         try:
@@ -229,7 +229,10 @@ def serve(fd: int) -> None:
                 e = RuntimeError(f"{type(e).__name__}: {e}")
             reply = (False, e)
         gc.collect()
-        connection.send((*reply, _peak_rss_mib()))
+        try:
+            connection.send((*reply, _peak_rss_mib()))
+        except OSError:  # the worker is gone (a Ctrl-C ended it during the call)
+            return
 
 
 class TasksInterrupted(Exception):
@@ -253,19 +256,33 @@ def stop_on_signals():
             signal.signal(s, handler)
 
 
+def as_finished(client, futures, stop: threading.Event | None = None, poll: float = 0.2):
+    """Yields each future as it finishes: the package's one wait loop. As soon as `stop` is
+    set it raises TasksInterrupted; the unfinished futures are cancelled then, and whenever
+    the caller stops iterating early."""
+    from distributed import wait
+
+    pending = set(futures)
+    try:
+        while pending:
+            if stop is not None and stop.is_set():
+                raise TasksInterrupted()
+            try:
+                finished = wait(pending, timeout=poll, return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                continue
+            for future in finished:
+                pending.discard(future)
+                yield future
+    finally:
+        if pending:
+            client.cancel(list(pending))
+
+
 def gather(client, futures: list, stop: threading.Event | None = None,
            poll: float = 0.2) -> list:
     """The futures' results in order; raises TasksInterrupted (after cancelling them) as
     soon as `stop` is set."""
-    from distributed import wait
-
-    pending = set(futures)
-    while pending:
-        if stop is not None and stop.is_set():
-            client.cancel(futures)
-            raise TasksInterrupted()
-        try:
-            pending = wait(pending, timeout=poll, return_when="FIRST_COMPLETED").not_done
-        except TimeoutError:
-            pass
+    for _ in as_finished(client, futures, stop, poll):
+        pass
     return client.gather(futures)

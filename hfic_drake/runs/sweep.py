@@ -29,7 +29,7 @@ from ..scenario.schema import Scenario, UserError
 from ..station.preflight import load_scenario
 from ..station.simulation import TenthLines
 from .compare import variant_scenario
-from .executor import submit
+from .executor import TasksInterrupted, as_finished, submit
 
 @dc.dataclass
 class Range:
@@ -401,7 +401,6 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
     """Runs the points whose keys `folder` lacks on `client`, persisting each as it
     finishes. With `stop` (a threading.Event) set, cancels the runs in flight and returns
     with `interrupted`; the finished ones are kept."""
-    from distributed import wait
     from tqdm import tqdm
 
     result = SweepResult(folder, sweep)
@@ -419,34 +418,24 @@ def run_sweep(sweep: Sweep, folder, client, run_timeout: float | None = None,
         TenthLines(len(sweep.points), skipped, time.perf_counter(), lambda n, total, percent,
                    wall: f"{name}: {n:.0f}/{total} runs ({percent} %), {failed} failed, wall "
                    f"{wall:.0f} s")  # (off a terminal: a line per tenth)
-    pending = set(futures)
     interrupted = False
     try:
-        while pending:
-            if stop is not None and stop.is_set():
-                interrupted = True
-                break
+        for future in as_finished(client, futures, stop):
+            point = futures[future]
             try:
-                finished = wait(pending, timeout=0.2, return_when="FIRST_COMPLETED").done
-            except TimeoutError:
-                continue
-            for future in finished:
-                pending.discard(future)
-                point = futures[future]
-                try:
-                    outcome = future.result()
-                except Exception as e:  # noqa: BLE001 -- e.g. KilledWorker after retries
-                    outcome = {"status": "error", "error": f"{type(e).__name__}: {e}",
-                               "wall_time_s": float("nan")}
-                row = result.add(point, outcome)
-                ran += 1
-                failed += row["status"] != "ok"
-                bar.set_postfix(failed=failed, remaining=len(pending), refresh=False)
-                bar.update(1)
+                outcome = future.result()
+            except Exception as e:  # noqa: BLE001 -- e.g. KilledWorker after retries
+                outcome = {"status": "error", "error": f"{type(e).__name__}: {e}",
+                           "wall_time_s": float("nan")}
+            row = result.add(point, outcome)
+            ran += 1
+            failed += row["status"] != "ok"
+            bar.set_postfix(failed=failed, remaining=len(futures) - ran, refresh=False)
+            bar.update(1)
+    except TasksInterrupted:
+        interrupted = True
     finally:
         bar.close()
-        if pending:
-            client.cancel(list(pending))
     if not interrupted:  # (results.csv is already up to date)
         result.write_tables()
     return SweepRun(len(sweep.points), skipped, ran, failed, interrupted)
