@@ -79,7 +79,7 @@ def tick_times(station, run_context, samples: int):
     """(model, update) per-tick wall times [s] of the station's RobotModel and controller,
     replayed alone on the logged inputs of the path phase."""
     diagram, controller = station.diagram, station.controller
-    model = diagram.GetSubsystemByName("robot_model")
+    model = station.controller_half.GetSubsystemByName("robot_model")
     context = diagram.CreateDefaultContext()
     model_context = model.GetMyMutableContextFromRoot(context)
     controller_context = controller.GetMyMutableContextFromRoot(context)

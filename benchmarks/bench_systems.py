@@ -84,7 +84,7 @@ def model_ports(scenario) -> dict[str, float]:
     simulator = Simulator(station.diagram)
     simulator.AdvanceTo(station.trajectory.path_start_time)
     state = station.loggers["state"].FindLog(simulator.get_context()).data()[:, -1]
-    model = station.diagram.GetSubsystemByName("robot_model")
+    model = station.controller_half.GetSubsystemByName("robot_model")
     context = model.CreateDefaultContext()
     port = model.get_input_port()
     # A new state before each evaluation, so that no port is a cache hit.

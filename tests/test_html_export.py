@@ -181,7 +181,7 @@ def test_page_raises_no_javascript_error(probed):
 
 def test_scene_holds_the_robot_meshes(probed, export):
     found, _ = probed
-    scene_graph = export["station"].diagram.GetSubsystemByName("scene_graph")
+    scene_graph = export["station"].robot_half.GetSubsystemByName("scene_graph")
     illustrated = scene_graph.model_inspector().NumGeometriesWithRole(Role.kIllustration)
     assert illustrated >= 15
     assert found["meshes"] >= illustrated

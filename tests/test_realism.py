@@ -106,7 +106,7 @@ def _mass_matrices(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     station = build_diagram(load_scenario(FLAT, text))
     context = station.diagram.CreateDefaultContext()
     plant_context = station.plant.GetMyContextFromRoot(context)
-    robot_model = station.diagram.GetSubsystemByName("robot_model")
+    robot_model = station.controller_half.GetSubsystemByName("robot_model")
     terms = robot_model.GetOutputPort("robot_terms").Eval(
         robot_model.GetMyContextFromRoot(context))
     assert np.allclose(terms.q, station.q0)

@@ -1,9 +1,13 @@
-"""The one builder: a scenario in, a named Drake diagram out.
+"""The one builder: a scenario in, a named Drake diagram out, made of two halves.
 
-    desired_motion_source --> controller --> torque_limits --> plant (3 kHz, compliant contact)
-    desired_force_source  --/    ^   ^                            |
-                                 |   +--- contact_wrench_sensor <--+ (contact results)
-                                 +------- robot_model <- plant state
+    robot_half:      actuation --> safety_monitor, [command_delay] --> torque_limits -->
+                     [torque_loop] --> plant (3 kHz, compliant contact) --> joint_state_sensor,
+                     contact_wrench_sensor, the force source's sensor (measured_torque, or a
+                     wrist or true wrench: sensor_wrench)
+    controller_half: estimated_state --> robot_model --> controller(s) --> actuation;
+                     desired_motion_source, desired_force_source; measured_torque -->
+                     momentum_observer (or sensor_wrench as it is) [+ force_bias] -->
+                     measured_wrench of every controller
     (robot_model evaluates the controllers' model once per tick: robot_terms and task_space
      feed every controller and the momentum observer)
     (FlexibleJoint: torque_limits -> torque_loop (3 kHz flexible joints) -> plant;
@@ -14,6 +18,12 @@
      torque_limits, motor_actuation and friction_desired_state for the joints' Coulomb
      actuators, force_bias on the measured wrench; the controllers' model of the arm and
      their believed surface are built once, in make_plan and add_scene)
+
+`build_halves` builds the two halves apart, each a Diagram with named ports
+(`build_robot_half`, `build_controller_half`); `build_diagram` wires them directly (the
+`hfic run` diagram), and drivers/ puts Drake's robot-driver messages between them (`hfic
+robot`, `hfic control`). The safety monitor is the robot's: it reads the true state and the
+true contact wrench, which only the robot has, as a real arm's own reflexes do.
 
 The plant is discrete at the torque-loop period; the controller is discrete at its own rate;
 every subsystem is named; visualization is added only when a Meshcat is passed.
@@ -27,7 +37,8 @@ from pydrake.multibody.meshcat import ContactVisualizer
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (Adder, ConstantVectorSource, DiscreteTimeDelay,
-                                        LogVectorOutput, MatrixGain, Saturation)
+                                        LogVectorOutput, MatrixGain, PassThrough,
+                                        Saturation)
 
 from ..control.activation import ActivationBlender, ActivationSettings
 from ..control.controllers import (CartesianImpedanceController, ConventionalController,
@@ -71,6 +82,8 @@ class Station:
     loggers: dict  # name -> VectorLogSink
     limits: dict
     pad: PadGeometry  # the tool's contact sphere, for the pad-to-surface gap
+    robot_half: Diagram  # the two halves (build_halves), subsystems of `diagram`
+    controller_half: Diagram
 
 
 def _impedance_settings(gains: sc.ImpedanceGains, nullspace_joint: int,
@@ -122,13 +135,13 @@ def add_sources(builder: DiagramBuilder, plan: Plan) -> SourcePorts:
 @dc.dataclass
 class SensingPorts:
     state: OutputPort  # the plant's true arm state [q; qdot]
+    measured_state: OutputPort  # the joint state the controllers read (sampled, noisy)
     contact_wrench: OutputPort  # the true wrench on the tool at the TCP (6)
-    robot_model: RobotModel  # the shared model evaluation of every tick
 
 
-def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
-                settings: ImpedanceSettings) -> SensingPorts:
-    """The true contact wrench, the joint state sensor and the controllers' shared model."""
+def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene,
+                plan: Plan) -> SensingPorts:
+    """The robot's sensors: the true contact wrench and the joint state sensor."""
     plant, handles = scene.plant, scene.arm
     contact = builder.AddNamedSystem("contact_wrench_sensor", ContactWrenchSensor(
         scene.tool.index(), plant.GetCollisionGeometriesForBody(scene.tool), scene.X_BT))
@@ -146,16 +159,19 @@ def add_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, pl
             initial=np.concatenate([plan.q0, np.zeros(NUM_JOINTS)])))
         builder.Connect(state, sampler.get_input_port())
         measured_state = sampler.get_output_port()
-    # One evaluation of the controllers' model per tick, read by every controller and the
-    # observer.
+    return SensingPorts(state=state, measured_state=measured_state,
+                        contact_wrench=contact.get_output_port())
+
+
+def add_robot_model(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene, plan: Plan,
+                    settings: ImpedanceSettings) -> RobotModel:
+    """One evaluation of the controllers' model per tick, read by every controller and the
+    observer (its input `estimated_state` is left to the caller)."""
     load_kernels(plan.dynamics, scene.believed, settings.nullspace_joint, plan.q0)
-    robot_model = builder.AddNamedSystem("robot_model", RobotModel(
+    return builder.AddNamedSystem("robot_model", RobotModel(
         plan.dynamics, scene.believed, settings.nullspace_joint,
         max_condition=scenario.max_jbar_condition,
         stop_on_singularity=scenario.stop_on_singularity))
-    builder.Connect(measured_state, robot_model.GetInputPort("estimated_state"))
-    return SensingPorts(state=state, contact_wrench=contact.get_output_port(),
-                        robot_model=robot_model)
 
 
 @dc.dataclass
@@ -168,7 +184,7 @@ class ControlPorts:
 
 def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
                     settings: ImpedanceSettings, sources: SourcePorts,
-                    sensing: SensingPorts) -> ControlPorts:
+                    robot_model: RobotModel) -> ControlPorts:
     """The scenario's controller; a force controller gets its force loop, and with an
     approach the approach's impedance controller and the activation blending."""
     period = 1.0 / scenario.controller_rate
@@ -177,7 +193,7 @@ def add_controllers(builder: DiagramBuilder, scenario: sc.Scenario, plan: Plan,
     def add_controller(name, spec):
         system = builder.AddNamedSystem(name, _make_controller(spec, scenario, settings))
         for port in ("robot_terms", "task_space"):
-            builder.Connect(sensing.robot_model.GetOutputPort(port), system.GetInputPort(port))
+            builder.Connect(robot_model.GetOutputPort(port), system.GetInputPort(port))
         builder.Connect(sources.motion, system.GetInputPort("desired_motion"))
         builder.Connect(sources.force, system.GetInputPort("desired_force"))
         controllers.append(system)
@@ -313,10 +329,16 @@ def add_force_bias(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene,
     return biased.get_output_port()
 
 
-def add_force_source(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene,
-                     sensing: SensingPorts, actuation: ActuationPorts, g0) -> OutputPort:
-    """The wrench the controllers see (`sensing.force_source`): the momentum observer, the
-    wrist force-torque sensor, or the true contact wrench."""
+def uses_observer(scenario: sc.Scenario) -> bool:
+    """Whether the controllers estimate the contact wrench from joint torques (the momentum
+    observer) rather than read a wrench (the wrist sensor, or the true one)."""
+    return isinstance(scenario.sensing.force_source, sc.MomentumObserver)
+
+
+def add_force_sensing(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scene,
+                      sensing: SensingPorts, actuation: ActuationPorts, g0) -> OutputPort:
+    """The robot's side of `sensing.force_source`: the joint torque the momentum observer
+    reads (7), or the wrench of the wrist force-torque sensor or the true one (6)."""
     source = scenario.sensing.force_source
     config = scenario.sensing
     period = 1.0 / scenario.controller_rate
@@ -328,16 +350,9 @@ def add_force_source(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scen
             builder, plant, period, noise_std=[source.torque_noise_std] * 3
             + [source.force_noise_std] * 3, cutoff_hz=source.cutoff_hz or None,
             seed=config.seed).GetOutputPort("wrench")
-    # The observer is the controller's software: it reads the controller's (possibly wrong)
-    # model of the links; with flexible joints the links carry no motor inertia and the
-    # measured link torque is the plant's net actuation, averaged over the step.
+    # With flexible joints the measured link torque is the plant's net actuation, averaged
+    # over the step.
     flexible = isinstance(sc.torque_loop_of(scenario), sc.FlexibleJoint)
-    robot_model = sensing.robot_model
-    observer = builder.AddNamedSystem("momentum_observer", MomentumObserverSystem(
-        period, source.gain, include_coriolis=source.include_coriolis,
-        torque_sampling="trapezoid" if flexible else "zoh",
-        rotor_inertia=(reflected_inertia(robot_model.dynamics.plant) if flexible
-                       else None)))
     torque = plant.get_net_actuation_output_port(arm) if flexible else actuation.limited
     if flexible and scene.joint_friction:  # the motors' entries, not the Coulomb actuators'
         motors = builder.AddNamedSystem("motor_net_actuation",
@@ -350,9 +365,27 @@ def add_force_source(builder: DiagramBuilder, scenario: sc.Scenario, scene: Scen
             initial=g0))
         builder.Connect(torque, torque_sensor.get_input_port())
         torque = torque_sensor.get_output_port()
+    return torque
+
+
+def add_force_estimate(builder: DiagramBuilder, scenario: sc.Scenario,
+                       robot_model: RobotModel, measured: OutputPort) -> OutputPort:
+    """The controllers' side of `sensing.force_source`: the momentum observer on the
+    measured joint torque, or the measured wrench as it is."""
+    source = scenario.sensing.force_source
+    if not uses_observer(scenario):
+        return measured
+    # The observer is the controller's software: it reads the controller's (possibly wrong)
+    # model of the links; with flexible joints the links carry no motor inertia.
+    flexible = isinstance(sc.torque_loop_of(scenario), sc.FlexibleJoint)
+    observer = builder.AddNamedSystem("momentum_observer", MomentumObserverSystem(
+        1.0 / scenario.controller_rate, source.gain, include_coriolis=source.include_coriolis,
+        torque_sampling="trapezoid" if flexible else "zoh",
+        rotor_inertia=(reflected_inertia(robot_model.dynamics.plant) if flexible
+                       else None)))
     builder.Connect(robot_model.GetOutputPort("robot_terms"),
                     observer.GetInputPort("robot_terms"))
-    builder.Connect(torque, observer.GetInputPort("measured_torque"))
+    builder.Connect(measured, observer.GetInputPort("measured_torque"))
     return observer.GetOutputPort("external_wrench")
 
 
@@ -366,59 +399,186 @@ def add_loggers(builder: DiagramBuilder, log_rate: float, ports: dict) -> dict:
     return loggers
 
 
-def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
-    """Builds the whole diagram of `scenario`; adds Meshcat visualization if given.
+# The names of the halves' ports (docs/architecture.md, "Two halves"): the robot half's
+# input is the controller's command; what it measures feeds the controller half.
+MEASURED_FORCE_PORT = {True: "measured_torque", False: "sensor_wrench"}  # by uses_observer
 
-    The diagram is named for its controller and exports `state` (the arm's [q; qdot]),
-    `actuation` (the joint torque applied to the plant), `commanded_torque`,
-    `contact_wrench` (the true one) and `measured_wrench` (what the controllers see)."""
+
+@dc.dataclass
+class Halves:
+    """The robot half and the controller half of a scenario, built apart (the two processes
+    of drivers/ use one each; build_diagram wires both)."""
+
+    scenario: sc.Scenario
+    robot: Diagram
+    controller: Diagram
+    scene: Scene
+    plan: Plan
+    limits: dict
+    controller_system: object  # the scenario's controller LeafSystem (in `controller`)
+
+
+def build_robot_half(scenario: sc.Scenario, builder: DiagramBuilder, scene: Scene, plan: Plan,
+                     limits: dict, meshcat=None) -> Diagram:
+    """The simulated robot: the plant with the surface, the robot's sensors and their noise
+    and delays, the command delay, the torque limits and the torque loop, the friction
+    actuators and the safety reflexes (`builder` already holds the scene).
+
+    .. pydrake_system::
+
+        name: robot_half
+        input_ports:
+        - actuation
+        output_ports:
+        - state
+        - measured_state
+        - measured_torque (or sensor_wrench)
+        - contact_wrench
+        - commanded_torque
+        - applied_torque
+
+    `actuation` is the controller's joint torque command (before the torque limits);
+    `state` the true [q; qdot], `measured_state` what the joint sensors report,
+    `measured_torque` the joint torque the momentum observer reads (`sensor_wrench`, the
+    wrist sensor's or the true wrench, for the other force sources), `commanded_torque` the
+    command after the torque limits, `applied_torque` the joints' torque into the links."""
+    command = builder.AddNamedSystem("actuation_input", PassThrough(NUM_JOINTS))
+    # The true contact wrench and the joint state sensor.
+    sensing = add_sensing(builder, scenario, scene, plan)
+    # Safety reflexes every controller tick (safety.py): the true state, the command before
+    # the torque limits, the true contact wrench.
+    add_safety_monitor(builder, scenario.safety, limits, 1.0 / scenario.controller_rate,
+                       sensing.state, command.get_output_port(), sensing.contact_wrench)
+    # Torque limits and the torque loop into the plant.
+    actuation = add_actuation(builder, scenario, scene, plan, command.get_output_port(),
+                              limits)
+    force = add_force_sensing(builder, scenario, scene, sensing, actuation, plan.g0)
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
+        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat)
+    builder.ExportInput(command.get_input_port(), "actuation")
+    for name, port in [("state", sensing.state), ("measured_state", sensing.measured_state),
+                       (MEASURED_FORCE_PORT[uses_observer(scenario)], force),
+                       ("contact_wrench", sensing.contact_wrench),
+                       ("commanded_torque", actuation.limited),
+                       ("applied_torque", actuation.applied)]:
+        builder.ExportOutput(port, name)
+    diagram = builder.Build()
+    diagram.set_name("robot_half")
+    return diagram
+
+
+def build_controller_half(scenario: sc.Scenario, scene: Scene, plan: Plan):
+    """The controller: the desired motion and force, the controllers' model of the arm, the
+    force estimate (the momentum observer, or the measured wrench with its bias), the
+    controller with its force loop and the activation blending. Returns (diagram, the
+    scenario's controller system).
+
+    .. pydrake_system::
+
+        name: controller_half
+        input_ports:
+        - estimated_state
+        - measured_torque (or sensor_wrench)
+        output_ports:
+        - actuation
+        - measured_wrench
+        - desired_motion
+        - desired_force
+        - diagnostics
+        - activation (force controllers only)
+
+    The inputs are the robot half's `measured_state` and its force port of the same name;
+    `actuation` is the joint torque command, `measured_wrench` the wrench the controllers
+    see."""
+    builder = DiagramBuilder()
+    settings = _impedance_settings(scenario.impedance, scenario.robot.arm.nullspace_joint,
+                                   plan.q0)
+    sources = add_sources(builder, plan)
+    robot_model = add_robot_model(builder, scenario, scene, plan, settings)
+    # The controller, its force loop and the activation blending.
+    control = add_controllers(builder, scenario, plan, settings, sources, robot_model)
+    # The wrench the controllers see (with the force sensor's bias).
+    force_input = builder.AddNamedSystem(
+        "measured_force_input", PassThrough(NUM_JOINTS if uses_observer(scenario) else 6))
+    wrench = add_force_bias(builder, scenario, scene, plan, add_force_estimate(
+        builder, scenario, robot_model, force_input.get_output_port()))
+    for system in control.controllers:
+        builder.Connect(wrench, system.GetInputPort("measured_wrench"))
+    builder.ExportInput(robot_model.GetInputPort("estimated_state"), "estimated_state")
+    builder.ExportInput(force_input.get_input_port(),
+                        MEASURED_FORCE_PORT[uses_observer(scenario)])
+    for name, port in [("actuation", control.command), ("measured_wrench", wrench),
+                       ("desired_motion", sources.motion), ("desired_force", sources.force),
+                       ("diagnostics", control.controller.GetOutputPort("diagnostics")),
+                       ("activation", control.activation)]:
+        if port is not None:
+            builder.ExportOutput(port, name)
+    diagram = builder.Build()
+    diagram.set_name("controller_half")
+    return diagram, control.controller
+
+
+def build_halves(scenario: sc.Scenario, meshcat=None) -> Halves:
+    """The robot half and the controller half of `scenario` (with Meshcat's scene and
+    contact visualizers in the robot half if given)."""
     builder = DiagramBuilder()
     # The plant with the arm, the tool and the surface, at the torque-loop period.
     scene = add_scene(builder, scenario)
     # The controllers' model of the arm and the desired motion and force (checked reachable).
     plan = make_plan(scenario, scene.believed)
     scene.plant.SetDefaultPositions(scene.arm.arm, plan.q0)
-    settings = _impedance_settings(scenario.impedance, scenario.robot.arm.nullspace_joint,
-                                   plan.q0)
-    sources = add_sources(builder, plan)
-    # The true contact wrench, the sampled joint state and the shared model evaluation.
-    sensing = add_sensing(builder, scenario, scene, plan, settings)
-    # The controller, its force loop and the activation blending.
-    control = add_controllers(builder, scenario, plan, settings, sources, sensing)
-    # Safety reflexes every controller tick (safety.py): the true state, the command before
-    # the torque limits, the true contact wrench.
     limits = joint_limits(scene.plant)
-    add_safety_monitor(builder, scenario.safety, limits, 1.0 / scenario.controller_rate,
-                       sensing.state, control.command, sensing.contact_wrench)
-    # Torque limits and the torque loop into the plant.
-    actuation = add_actuation(builder, scenario, scene, plan, control.command, limits)
-    # The wrench the controllers see (with the force sensor's bias).
-    wrench = add_force_bias(builder, scenario, scene, plan, add_force_source(
-        builder, scenario, scene, sensing, actuation, plan.g0))
-    for system in control.controllers:
-        builder.Connect(wrench, system.GetInputPort("measured_wrench"))
-    loggers = add_loggers(builder, scenario.log_rate, {
-        "state": sensing.state, "commanded_torque": control.command,
-        "applied_torque": actuation.applied, "contact_wrench": sensing.contact_wrench,
-        "measured_wrench": wrench, "desired_motion": sources.motion,
-        "desired_force": sources.force,
-        "diagnostics": control.controller.GetOutputPort("diagnostics"),
-        "activation": control.activation})
-    if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
-        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat)
-        add_desired_visuals(builder, meshcat, plan.trajectory, sources.motion, sources.force)
-    for name, port in [("state", sensing.state), ("actuation", actuation.applied),
-                       ("commanded_torque", control.command),
-                       ("contact_wrench", sensing.contact_wrench),
-                       ("measured_wrench", wrench)]:
-        builder.ExportOutput(port, name)
+    robot = build_robot_half(scenario, builder, scene, plan, limits, meshcat)
+    controller, controller_system = build_controller_half(scenario, scene, plan)
+    return Halves(scenario=scenario, robot=robot, controller=controller, scene=scene,
+                  plan=plan, limits=limits, controller_system=controller_system)
 
+
+def build_diagram(scenario: sc.Scenario, meshcat=None) -> Station:
+    """Builds the whole diagram of `scenario`: its robot half and controller half wired
+    directly; adds Meshcat visualization if given.
+
+    The diagram is named for its controller and exports `state` (the arm's [q; qdot]),
+    `actuation` (the joint torque applied to the plant), `commanded_torque`,
+    `contact_wrench` (the true one) and `measured_wrench` (what the controllers see)."""
+    halves = build_halves(scenario, meshcat)
+    builder = DiagramBuilder()
+    robot = builder.AddSystem(halves.robot)
+    controller = builder.AddSystem(halves.controller)
+    force = MEASURED_FORCE_PORT[uses_observer(scenario)]
+    builder.Connect(controller.GetOutputPort("actuation"), robot.GetInputPort("actuation"))
+    builder.Connect(robot.GetOutputPort("measured_state"),
+                    controller.GetInputPort("estimated_state"))
+    builder.Connect(robot.GetOutputPort(force), controller.GetInputPort(force))
+    has_activation = controller.HasOutputPort("activation")
+    loggers = add_loggers(builder, scenario.log_rate, {
+        "state": robot.GetOutputPort("state"),
+        "commanded_torque": controller.GetOutputPort("actuation"),
+        "applied_torque": robot.GetOutputPort("applied_torque"),
+        "contact_wrench": robot.GetOutputPort("contact_wrench"),
+        "measured_wrench": controller.GetOutputPort("measured_wrench"),
+        "desired_motion": controller.GetOutputPort("desired_motion"),
+        "desired_force": controller.GetOutputPort("desired_force"),
+        "diagnostics": controller.GetOutputPort("diagnostics"),
+        "activation": controller.GetOutputPort("activation") if has_activation else None})
+    if meshcat is not None:
+        add_desired_visuals(builder, meshcat, halves.plan.trajectory,
+                            controller.GetOutputPort("desired_motion"),
+                            controller.GetOutputPort("desired_force"))
+    for name, port in [("state", robot.GetOutputPort("state")),
+                       ("actuation", robot.GetOutputPort("applied_torque")),
+                       ("commanded_torque", controller.GetOutputPort("actuation")),
+                       ("contact_wrench", robot.GetOutputPort("contact_wrench")),
+                       ("measured_wrench", controller.GetOutputPort("measured_wrench"))]:
+        builder.ExportOutput(port, name)
     diagram = builder.Build()
     diagram.set_name("hfic_" + type(scenario.controller).__name__)
+    plan, scene = halves.plan, halves.scene
     return Station(scenario=scenario, diagram=diagram, plant=scene.plant,
-                   controller=control.controller, dynamics=plan.dynamics,
+                   controller=halves.controller_system, dynamics=plan.dynamics,
                    surface=scene.surface, believed_surface=scene.believed,
                    trajectory=plan.trajectory,
                    force_profile=plan.force_profile, q0=plan.q0, loggers=loggers,
-                   limits=limits, pad=scene.pad)
+                   limits=halves.limits, pad=scene.pad, robot_half=halves.robot,
+                   controller_half=halves.controller)

@@ -16,6 +16,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator, SimulatorStatus
 from tqdm import tqdm
 
+from ..control.controllers import DIAGNOSTICS
 from ..model.arm import NUM_JOINTS
 from ..model.motion import DesiredMotion
 from ..scenario.loader import dump_scenario
@@ -100,7 +101,7 @@ def run_station(station: Station, duration: float, progress: bool = True,
     wall = time.perf_counter() - start
     if bar is not None:
         bar.close()
-    result = _collect(station, context, wall, context.get_time(), stop_reason, stop_kind)
+    result = collect(station, context, wall, context.get_time(), stop_reason, stop_kind)
     if signal_name:
         raise Interrupted(result)
     return result
@@ -134,13 +135,19 @@ def simulate(scenario: Scenario, duration: float | None = None, meshcat=None,
     return result
 
 
-def _collect(station: Station, context, wall: float, duration: float, stop_reason: str,
-             stop_kind: StopKind) -> SimulationResult:
+def collect(station: Station, context, wall: float, duration: float, stop_reason: str,
+            stop_kind: StopKind) -> SimulationResult:
+    """The SimulationResult of a station's logs in `context`. A station without the
+    controller's own logs (the robot process of drivers/: `measured_wrench`, `diagnostics`)
+    records them as NaN."""
 
-    def log(name):
+    def log(name, width=0):
+        if name not in station.loggers:
+            return None, np.full((N, width), np.nan)
         logger = station.loggers[name]
         return logger.FindLog(context).sample_times(), logger.FindLog(context).data().T
 
+    N = 0
     t, x = log("state")
     n = NUM_JOINTS
     q, v = x[:, :n], x[:, n:]
@@ -163,18 +170,18 @@ def _collect(station: Station, context, wall: float, duration: float, stop_reaso
     desired = DesiredMotion.from_vector(log("desired_motion")[1])
     coords_des = np.array([surface.coordinates(pi) for pi in desired.p])
     scenario_yaml = dump_scenario(station.scenario)
-    monitor = station.diagram.GetSubsystemByName("safety_monitor")
+    monitor = station.robot_half.GetSubsystemByName("safety_monitor")
     violations = monitor.violations(monitor.GetMyContextFromRoot(context))
     return SimulationResult(
         scenario_yaml=scenario_yaml, controller=type(station.controller).__name__,
         t=t, q=q, v=v, tau_commanded=log("commanded_torque")[1],
         tau_applied=log("applied_torque")[1], p_tcp=p, R_tcp=R, V_tcp=V,
-        contact_wrench=wrench, measured_wrench=log("measured_wrench")[1],
+        contact_wrench=wrench, measured_wrench=log("measured_wrench", 6)[1],
         normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
         phi=coords[:, 2], pad_gap=pad_gap, surface_uv=coords[:, :2], p_desired=desired.p,
         R_desired=desired.R, V_desired=np.concatenate([desired.w, desired.v], axis=1),
         surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
-        diagnostics=log("diagnostics")[1],
+        diagnostics=log("diagnostics", len(DIAGNOSTICS))[1],
         activation=(log("activation")[1][:, 0] if "activation" in station.loggers
                     else np.zeros(N)),
         torque_limits=station.limits["torque"], velocity_limits=station.limits["velocity"],
