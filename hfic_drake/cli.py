@@ -13,6 +13,8 @@
     hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
              [--maximize]
     hfic schema [--markdown]
+    hfic robot SCENARIO [--lcm URL] [--lockstep] [--out DIR] [--json FILE] ...  (drivers/)
+    hfic control SCENARIO [--lcm URL] [--lockstep] [--out DIR] [--json FILE] ...
 
 Outputs (docs/cli.md, "Where results go"): the names hfic chooses carry a short hash of the
 effective scenario (`out/<scenario>_<controller>_<hash>.npz`), so different runs never share
@@ -21,7 +23,9 @@ simulation); a sweep's folder is the sweep's own, and the identical sweep resume
 
 Exit codes: 0 done; 1 a numerical fault stopped the simulation; 2 a user error (scenario,
 flags, output paths), found before any simulation; 3 a safety limit (safety.on_limit: stop,
-or any violation with --strict); 130 interrupted (SIGINT, SIGTERM), the partial log kept.
+or any violation with --strict); 130 interrupted (SIGINT, SIGTERM), the partial log kept;
+`hfic robot` and `hfic control` add 4 (the other process is gone) and 5 (a protocol fault),
+drivers/__init__.py.
 """
 
 import argparse
@@ -475,6 +479,22 @@ def _run(args) -> int:
     return code
 
 
+def _driver_process(args) -> int:
+    """`hfic robot` and `hfic control` (drivers.commands)."""
+    from .drivers import commands
+
+    commands.check_bus(args)
+    scenario = _load(args)
+    label = f"{args.command}_{_controller_label(scenario)}"
+    log_path = _log_path(args, dump_scenario(scenario), label)
+    _check_output("--out", log_path, overwrite=args.overwrite)
+    run = commands.robot_command if args.command == "robot" else commands.control_command
+    try:
+        return run(args, scenario, log_path)
+    except ScenarioError as e:  # from the builder (e.g. an unreachable path) or the bus
+        raise ScenarioError(f"{_source(args)}: {e}") from None
+
+
 def _controller_label(scenario) -> str:
     """The scenario's controller as a name (HybridForceImpedance: hybrid_force_impedance)."""
     return re.sub(r"(?<!^)(?=[A-Z])", "_", type(scenario.controller).__name__).lower()
@@ -600,6 +620,19 @@ def main(argv=None) -> int:
                        "better, or higher with --maximize)")
     _add_overwrite_argument(sweep)
     sweep.set_defaults(func=_sweep)
+    for name, text in [("robot", "the simulated robot as a driver on LCM (drake-franka-driver's "
+                          "or drake-iiwa-driver's messages), for hfic control"),
+                       ("control", "the controller as its own process on the robot driver's "
+                        "LCM messages (against hfic robot or a real driver)")]:
+        process = commands.add_parser(name, help=text)
+        _add_scenario_arguments(process)
+        process.add_argument("--out", default="out",
+                             help="folder for the .npz log (default: out)")
+        from .drivers.commands import add_arguments
+
+        add_arguments(process, name)
+        _add_overwrite_argument(process)
+        process.set_defaults(func=_driver_process)
     schema = commands.add_parser(
         "schema", help="print the default scenario as YAML, or (--markdown) the reference of "
         "every field: docs/scenario-reference.md")

@@ -19,6 +19,7 @@ class StopKind(enum.StrEnum):
     NONE = ""
     SAFETY = "safety"  # the safety reflex (safety.on_limit: stop, or a non-finite value)
     SIGNAL = "signal"  # SIGINT or SIGTERM
+    DRIVER = "driver"  # drivers/: the other process was lost, or broke the protocol
 
 
 @dc.dataclass
