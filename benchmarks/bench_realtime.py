@@ -1,0 +1,82 @@
+"""`hfic robot` and `hfic control` in real time against their lockstep run: 20 s of Exp. 1
+(hybrid) on each arm, both processes in a private network namespace (unshare -rn).
+
+    python benchmarks/bench_realtime.py [--duration 20] [--arms lwr,panda] [--out DIR]
+
+Prints per arm: the controller's latency (status received -> command published) p50 / p99 /
+p99.9 / max and its ticks over 1 ms; the robot's late commands (not in within its deadline,
+0.7 ms), ticks on the expiry fallback, ticks it started behind the wall clock and its largest
+lag; the force RMS error (the path phase, metrics.force_errors) of the real-time run and of
+the lockstep run, and their ratio. Goals on this 2-core machine class (issue 27): p99 <= 500
+us, p99.9 <= 1 ms, at most 0.1 % of ticks over 1 ms, force RMS within 10 % of lockstep.
+Run it on a free machine: the figures are wall-clock ones.
+"""
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from hfic_drake.analysis.metrics import force_errors
+from hfic_drake.scenario.resources import diagrams_dir
+from hfic_drake.station.results import SimulationResult
+
+SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
+FILES = {"lwr": "exp1_figure_eight_flat.yaml", "panda": "panda/exp1_figure_eight_flat.yaml"}
+HFIC = f"{shlex.quote(sys.executable)} -m hfic_drake.cli"
+
+
+def pair(scenario: Path, duration: float, out: Path, flags: str) -> dict:
+    """Both processes in a namespace; their JSON summaries and the robot's log."""
+    out.mkdir(parents=True, exist_ok=True)
+    common = (f"{shlex.quote(str(scenario))} --scenario-text "
+              f"'controller: !HybridForceImpedance {{}}' --duration {duration} --out {out} "
+              f"--overwrite {flags}")
+    script = (f"{SETUP} || exit 97; {HFIC} robot {common} --json {out}/robot.json > "
+              f"{out}/robot.log 2>&1 & R=$!; {HFIC} control {common} --json "
+              f"{out}/control.json > {out}/control.log 2>&1; C=$?; wait $R; echo $C $?")
+    run = subprocess.run(["unshare", "-rn", "bash", "-c", script], capture_output=True,
+                         text=True)
+    codes = run.stdout.split()
+    if codes != ["0", "0"]:
+        raise SystemExit(f"{scenario.name} {flags}: exit codes {codes}; see {out}")
+    return {"robot": json.loads((out / "robot.json").read_text()),
+            "control": json.loads((out / "control.json").read_text()),
+            "log": SimulationResult.load(next(out.glob("*_robot_*.npz")))}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--arms", default="lwr,panda")
+    parser.add_argument("--out", default=None, help="keep the runs here (default: a temp dir)")
+    args = parser.parse_args()
+    root = Path(args.out or tempfile.mkdtemp(prefix="bench_realtime_"))
+    for arm in args.arms.split(","):
+        scenario = diagrams_dir() / FILES[arm]
+        real = pair(scenario, args.duration, root / arm / "realtime", "")
+        lock = pair(scenario, args.duration, root / arm / "lockstep", "--lockstep")
+        lat, driver = real["control"]["latency"], real["robot"]["driver"]
+        ticks = lat["ticks"]
+        rms = {k: force_errors(r["log"])["force_rms_error_N"]
+               for k, r in (("realtime", real), ("lockstep", lock))}
+        print(f"{arm}: Exp. 1 hybrid, {args.duration:g} s in real time "
+              f"(robot real-time factor {real['log'].realtime_factor:.3f})")
+        print(f"  controller latency: p50 {lat['p50_us']:.0f} us, p99 {lat['p99_us']:.0f} us, "
+              f"p99.9 {lat['p99.9_us']:.0f} us, max {lat['max_us']:.0f} us; "
+              f"{lat['over_1ms']} of {ticks} ticks over 1 ms "
+              f"({100.0 * lat['over_1ms'] / ticks:.2f} %)")
+        print(f"  robot: {driver['late_ticks']} late commands of {driver['ticks']} ticks "
+              f"({100.0 * driver['late_ticks'] / max(1, driver['ticks']):.2f} %), "
+              f"{driver['fallback_ticks']} on the expiry fallback, {driver['behind_ticks']} "
+              f"ticks behind the wall clock (max lag {driver['max_lag_ms']:.2f} ms)")
+        print(f"  force RMS error: real time {rms['realtime']:.4f} N, lockstep "
+              f"{rms['lockstep']:.4f} N, ratio {rms['realtime'] / rms['lockstep']:.3f}")
+    print(f"runs in {root}")
+
+
+if __name__ == "__main__":
+    main()
