@@ -32,7 +32,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Diagram, LeafSystem
 
 from bench_sim import SCENARIOS, anchor_diagram, cpu_per_second
 from hfic_drake.model.arm import NUM_JOINTS
@@ -79,7 +79,14 @@ class ContactRead(LeafSystem):
 
 
 def python_leaf_systems(diagram) -> list:
-    return [s for s in diagram.GetSystems() if type(s).__module__.startswith("hfic_drake")]
+    """Every hfic_drake LeafSystem of the diagram, those of its sub-diagrams (the halves) too."""
+    systems = []
+    for s in diagram.GetSystems():
+        if isinstance(s, Diagram):
+            systems += python_leaf_systems(s)
+        elif type(s).__module__.startswith("hfic_drake"):
+            systems.append(s)
+    return systems
 
 
 def callbacks_per_tick(scenario, period: float) -> float:

@@ -8,7 +8,7 @@ import pytest
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import RevoluteJoint, SpatialInertia
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from hfic_drake.cli import main
@@ -73,8 +73,14 @@ def test_a_bad_value_of_a_new_field_is_an_exit_2_error_naming_it(text, capsys):
 
 
 def _subsystems(station) -> list[str]:
-    return sorted(station.diagram.GetSystems()[i].get_name()
-                  for i in range(len(station.diagram.GetSystems())))
+    """The names of every system, those inside the two halves too."""
+    def names(diagram):
+        for system in diagram.GetSystems():
+            yield system.get_name()
+            if isinstance(system, Diagram):
+                yield from names(system)
+
+    return sorted(names(station.diagram))
 
 
 def test_the_defaults_written_out_leave_the_reference_run_bit_for_bit():
