@@ -6,9 +6,9 @@ status is superseded) and 2 ms after any other.
 
     python tests/fake_driver.py ARM FAULT OUT_JSON Q0_DEG... (ARM: iiwa | panda)
 
-FAULT: joints (the statuses have 6 joints), mode (Panda: control_mode 1, position),
-nan (statuses 400-409 carry a NaN velocity), backwards (statuses 400-409 repeat older
-utimes), garbage (every 50th message is not a status), none.
+FAULT: joints (the statuses have 6 joints), mode (Panda: control_mode 1, position), bad
+(statuses 400-409 carry a NaN velocity, 450-459 repeat older utimes, and every 50th message,
+from the 25th, is not a status), none.
 """
 
 import json
@@ -22,13 +22,13 @@ from pydrake.lcm import DrakeLcm
 
 STATUSES = 600  # of utime 0 to 0.6 s
 GUARD = 250  # the statuses of the iiwa's start guard (unanswered)
-BAD = range(400, 410)  # the statuses made bad (nan, backwards)
+NAN, BACKWARDS = range(400, 410), range(450, 460)  # the statuses made bad ("bad")
 
 
 def status(arm: str, utime: int, q, fault: str, i: int):
     n = 6 if fault == "joints" else 7
     q = list(q[:n])
-    v = [math.nan if fault == "nan" and i in BAD else 0.0] + [0.0] * (n - 1)
+    v = [math.nan if fault == "bad" and i in NAN else 0.0] + [0.0] * (n - 1)
     if arm == "iiwa":
         m = lcmt_iiwa_status()
         m.utime, m.num_joints = utime, n
@@ -59,15 +59,15 @@ def main():
     guard = GUARD if arm == "iiwa" else 0
     for i in range(STATUSES):
         utime = 1000 * i
-        garbage = fault == "garbage" and i % 50 == 25
-        if fault == "backwards" and i in BAD:
+        garbage = fault == "bad" and i % 50 == 25
+        if fault == "bad" and i in BACKWARDS:
             utime = 1000 * (i - 50)
         if garbage:
             lcm.Publish(f"{prefix}_STATUS", b"not a status")
         else:
             lcm.Publish(f"{prefix}_STATUS", status(arm, utime, q0, fault, i).encode())
-        answered = (i >= guard and not garbage and not (fault in ("nan", "backwards")
-                                                          and i in BAD))
+        answered = (i >= guard and not garbage
+                    and not (fault == "bad" and (i in NAN or i in BACKWARDS)))
         until = time.perf_counter() + (0.5 if answered else 0.002)
         while time.perf_counter() < until and not (
                 answered and commands and commands[-1].utime == utime):

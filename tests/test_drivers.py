@@ -242,6 +242,19 @@ def test_sigint_ends_both_with_code_130_and_their_logs(tmp_path):
     assert "interrupted by SIGINT" in (tmp_path / "robot.log").read_text()
 
 
+@needs_netns
+def test_a_command_in_the_iiwa_start_guard_stops_the_robot(tmp_path):
+    """A controller that skips the start guard (--lockstep against a real-time robot) is
+    refused as drake-iiwa-driver refuses it: exit 5, nothing simulated."""
+    path = diagrams_dir() / "exp1_figure_eight_flat.yaml"
+    ready = f"until grep -q 'waiting for the robot' {tmp_path}/control.log; do sleep 0.05; done"
+    run = in_netns(f"{_process('control', path, HYBRID, 0.5, tmp_path, '--lockstep --timeout 1')}"
+                   f" & C=$!; {ready}; {_process('robot', path, HYBRID, 0.5, tmp_path)}; "
+                   "echo robot=$?; wait $C; echo control=$?")
+    assert _codes(run.stdout) == {"control": 4, "robot": 5}
+    assert "start guard" in (tmp_path / "robot.log").read_text()
+
+
 def _against_fake(tmp_path, arm: str, fault: str):
     scenario = diagrams_dir() / ("panda/" if arm == "panda" else "") / \
         "exp1_figure_eight_flat.yaml"
@@ -267,22 +280,21 @@ def test_a_misconfigured_driver_stops_the_controller(tmp_path, arm, fault):
 
 
 @needs_netns
-@pytest.mark.parametrize("fault", ["nan", "backwards", "garbage"])
-def test_bad_statuses_are_skipped_counted_and_never_give_a_bad_command(tmp_path, fault):
+def test_bad_statuses_are_skipped_counted_and_never_give_a_bad_command(tmp_path):
     """Non-finite statuses, utimes going back (the iiwa driver's -1 at its start) and
-    undecodable messages are skipped and counted; every command sent is finite and answers
-    an increasing utime; the controller runs until the statuses stop (exit 4)."""
-    code, fake, control, log = _against_fake(tmp_path, "iiwa", fault)
+    undecodable messages are skipped and counted exactly; every command sent is finite and
+    answers an increasing utime after the start guard; the controller runs until the
+    statuses stop (exit 4)."""
+    code, fake, control, log = _against_fake(tmp_path, "iiwa", "bad")
     stats = control["stats"]
     assert code == 4 and fake["finite"]
-    assert fake["commands"] == (343 if fault == "garbage" else 340)  # (600 - 250 guard - bad)
+    assert fake["commands"] == 600 - 250 - 10 - 10 - 7  # (the guard, NaN, backwards, garbage)
     assert np.all(np.diff(fake["utimes"]) > 0) and min(fake["utimes"]) >= 250000
-    counted = {"nan": stats["bad_statuses"], "backwards": stats["nonincreasing"],
-               "garbage": stats["undecodable"]}[fault]
-    assert counted == {"nan": 10, "backwards": 10, "garbage": 12}[fault]
-    # The start guard: the 250 statuses of its first 250 ms of utime (less the garbage among
-    # them), less any heard before the controller listened.
-    assert 240 <= stats["guard_statuses"] <= 250 - (5 if fault == "garbage" else 0)
+    assert (stats["bad_statuses"], stats["nonincreasing"], stats["undecodable"]) == (10, 10, 12)
+    assert stats["first_bad_status"].startswith("joint_velocity_estimated not finite")
+    # The start guard: the 250 statuses of its first 250 ms of utime (less the 5 garbage among
+    # them, and any a newer one superseded while the controller was descheduled).
+    assert 200 <= stats["guard_statuses"] <= 245
 
 
 @needs_netns

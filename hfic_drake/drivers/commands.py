@@ -35,16 +35,17 @@ def add_arguments(parser, role: str) -> None:
                         "reproduces hfic run (both processes need it)")
     parser.add_argument("--json", default=None, help="write the summary as JSON")
     if role == "robot":
-        parser.add_argument("--timeout", type=float, default=1.0,
+        parser.add_argument("--timeout", type=float, default=10.0,
                             help="lockstep: seconds without a command before giving up "
-                            "(exit 4; default 1)")
+                            "(exit 4; default 10)")
         parser.add_argument("--deadline", type=float, default=0.7,
                             help="real time: ms after its status within which a command is "
                             "in time (default 0.7; later ones are counted late)")
     else:
-        parser.add_argument("--timeout", type=float, default=0.5,
+        parser.add_argument("--timeout", type=float, default=None,
                             help="seconds without a status before the controller stops "
-                            "(exit 4; default 0.5)")
+                            "(exit 4; default 0.5, with --lockstep 5: a loaded machine may "
+                            "stall the robot, which waits)")
         parser.add_argument("--max-bad", type=int, default=20,
                             help="unusable (non-finite) statuses in a row that stop it "
                             "(exit 5; default 20)")
@@ -59,9 +60,10 @@ def check_bus(args) -> None:
 
 
 def _bus(args) -> dict:
+    timeout = args.timeout if args.timeout is not None else 5.0 if args.lockstep else 0.5
     return dict(url=args.lcm, allow_network=args.allow_network,
                 status_channel=args.status_channel, command_channel=args.command_channel,
-                lockstep=args.lockstep, timeout=args.timeout)
+                lockstep=args.lockstep, timeout=timeout)
 
 
 def _write_json(path, values: dict) -> None:

@@ -74,7 +74,7 @@ class RobotOptions:
     status_channel: str | None = None  # None: the protocol's default
     command_channel: str | None = None
     lockstep: bool = False
-    timeout: float = 1.0  # [s] wall: lockstep gives up after this long without a command
+    timeout: float = 10.0  # [s] wall: lockstep gives up after this long without a command
     start_timeout: float = 120.0  # [s] wall: for the first command (the controller builds)
     deadline: float = 0.0007  # [s] wall, after its status: a command later is late
     resend: float = 0.1  # [s] wall: lockstep re-sends its first status this often
@@ -86,6 +86,7 @@ class RobotStats:
 
     ticks: int = 0  # periods simulated
     prestart_statuses: int = 0
+    resent_statuses: int = 0  # lockstep: statuses re-sent, unanswered after `resend` s
     late_ticks: int = 0  # no command for the tick's own status in time (real time)
     fallback_ticks: int = 0  # on the expiry fallback
     fallback_phases: list = dc.field(default_factory=list)  # [[start, end]] [s]
@@ -276,6 +277,7 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
             if time.perf_counter() >= give_up:
                 raise PeerLost(f"no command for {what} in {options.timeout:g} s")
             wire.send(*sent)
+            stats.resent_statuses += 1
 
     log(f"robot: {protocol.driver} protocol on {options.url}, status "
         f"{options.status_channel or protocol.status_channel}, command "
