@@ -35,15 +35,18 @@ def pair(scenario: Path, duration: float, out: Path, flags: str) -> dict:
     common = (f"{shlex.quote(str(scenario))} --scenario-text "
               f"'controller: !HybridForceImpedance {{}}' --duration {duration} --out {out} "
               f"--overwrite {flags}")
+    # (The controller's timeout is long: a robot that falls behind the wall clock is a
+    # figure to report, not a lost robot.)
     script = (f"{SETUP} || exit 97; {HFIC} robot {common} --json {out}/robot.json > "
-              f"{out}/robot.log 2>&1 & R=$!; {HFIC} control {common} --json "
+              f"{out}/robot.log 2>&1 & R=$!; {HFIC} control {common} --timeout 30 --json "
               f"{out}/control.json > {out}/control.log 2>&1; C=$?; wait $R; echo $C $?")
     run = subprocess.run(["unshare", "-rn", "bash", "-c", script], capture_output=True,
                          text=True)
     codes = run.stdout.split()
     if codes != ["0", "0"]:
-        raise SystemExit(f"{scenario.name} {flags}: exit codes {codes}; see {out}")
-    return {"robot": json.loads((out / "robot.json").read_text()),
+        print(f"{scenario.name} {flags or 'real time'}: exit codes (control, robot) {codes}; "
+              f"see {out}")
+    return {"codes": codes, "robot": json.loads((out / "robot.json").read_text()),
             "control": json.loads((out / "control.json").read_text()),
             "log": SimulationResult.load(next(out.glob("*_robot_*.npz")))}
 
@@ -62,9 +65,11 @@ def main():
         lat, driver = real["control"]["latency"], real["robot"]["driver"]
         ticks = lat["ticks"]
         rms = {k: force_errors(r["log"])["force_rms_error_N"]
+               if r["log"].t[-1] > r["log"].path_end_time else float("nan")
                for k, r in (("realtime", real), ("lockstep", lock))}
-        print(f"{arm}: Exp. 1 hybrid, {args.duration:g} s in real time "
-              f"(robot real-time factor {real['log'].realtime_factor:.3f})")
+        print(f"{arm}: Exp. 1 hybrid, {args.duration:g} s in real time (robot real-time factor "
+              f"{real['log'].realtime_factor:.3f}, simulated {real['log'].duration:.3f} s"
+              f"{', ' + real['log'].stop_reason if real['log'].stop_reason else ''})")
         print(f"  controller latency: p50 {lat['p50_us']:.0f} us, p99 {lat['p99_us']:.0f} us, "
               f"p99.9 {lat['p99.9_us']:.0f} us, max {lat['max_us']:.0f} us; "
               f"{lat['over_1ms']} of {ticks} ticks over 1 ms "

@@ -2,7 +2,7 @@
 utime apart, on the iiwa's or the Panda's channels (never through pydrake's senders: it
 makes what they cannot), records the commands it gets, and writes them as JSON. It waits
 for the answer to each status the controller should answer (so that on a loaded machine no
-status is superseded) and 2 ms after any other.
+status is superseded) and 50 ms after any other.
 
     python tests/fake_driver.py ARM FAULT OUT_JSON Q0_DEG... (ARM: iiwa | panda)
 
@@ -68,7 +68,7 @@ def main():
             lcm.Publish(f"{prefix}_STATUS", status(arm, utime, q0, fault, i).encode())
         answered = (i >= guard and not garbage
                     and not (fault == "bad" and (i in NAN or i in BACKWARDS)))
-        until = time.perf_counter() + (0.5 if answered else 0.002)
+        until = time.perf_counter() + (10.0 if answered else 0.05)
         while time.perf_counter() < until and not (
                 answered and commands and commands[-1].utime == utime):
             lcm.HandleSubscriptions(1)

@@ -208,11 +208,14 @@ def test_the_controller_stops_when_the_robot_dies(tmp_path):
     codes = _codes(run.stdout)
     assert codes["control"] == 4
     control = json.loads((tmp_path / "control.json").read_text())
-    assert 0.5 <= control["stats"]["silence_s"] <= 0.6
+    # Within 100 ms of its timeout, counted from the last status heard, once the tick that
+    # status started is done (on a loaded machine a tick can take tens of ms).
+    (log,) = tmp_path.glob("*_control_*.npz")
+    last_tick = np.load(log)["latency_us"][-1] * 1e-6
+    assert 0.5 <= control["stats"]["silence_s"] <= 0.6 + last_tick
     errors = [line for line in (tmp_path / "control.log").read_text().splitlines()
               if line.startswith("hfic control:")]
     assert errors == [errors[0]] and "the robot: no status for 0.5 s" in errors[0]
-    assert list(tmp_path.glob("*_control_*.npz"))
 
 
 @needs_netns

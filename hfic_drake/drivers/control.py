@@ -14,7 +14,8 @@ time and publishes the command at once:
   libfranka's 1000 Nm/s; clamps counted; a non-finite command is never sent (exit 1);
 - it carries the utime of the status it answers (the drivers expire commands by it);
 - a status whose utime does not increase is skipped and counted (drake-iiwa-driver sends -1
-  for its first 200); a non-finite one is skipped and counted, `max_bad` of them in a row
+  for its first 200); if it is the status answered last, its command is sent again (the
+  lockstep robot re-sends a status whose command it did not get: LCM can drop a message); a non-finite one is skipped and counted, `max_bad` of them in a row
   stop the controller; a wrong joint count or control mode stops it at once (exit 5); an
   undecodable message is counted and ignored;
 - no status for `timeout` s: it publishes nothing more and stops (exit 4);
@@ -61,6 +62,7 @@ class ControlStats:
     ticks: int = 0
     guard_statuses: int = 0  # heard during the start guard
     nonincreasing: int = 0  # statuses whose utime did not increase
+    resent_commands: int = 0  # the status answered last came again: its command re-sent
     undecodable: int = 0
     bad_statuses: int = 0  # skipped (non-finite)
     first_bad_status: str = ""
@@ -153,7 +155,7 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
         f"{', lockstep' if options.lockstep else ''}; waiting for the robot ...")
     first_utime = last_utime = u_start = None
     tick = -1
-    previous = None  # the last torque sent
+    previous = answered = None  # the last torque sent, and the utime it answered
     bad_in_row = 0
     code = 0
     last_heard = start = time.perf_counter()
@@ -203,6 +205,10 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                 bad_in_row = 0
                 if last_utime is not None and msg.utime <= last_utime:
                     stats.nonincreasing += 1
+                    if previous is not None and msg.utime == answered:
+                        # (a lockstep robot re-sends a status whose command it did not get)
+                        wire.send(previous, answered)
+                        stats.resent_commands += 1
                     continue
                 last_utime = msg.utime
                 if first_utime is None:
@@ -243,7 +249,7 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                     stats.rate_limits += int((limited != command).sum())
                     command = limited
                 wire.send(command, msg.utime)
-                previous = command
+                previous, answered = command, msg.utime
                 i = rows.n
                 rows.latency[i] = time.perf_counter() - arrived
                 rows.t[i], rows.utime[i], rows.command[i] = t, msg.utime, command

@@ -191,6 +191,7 @@ class _Driver:
         `until`; whether it came by then. (LCM waits in whole milliseconds: with no message
         the last wait may end up to 1 ms past `until`; a command is on time if it was in
         by `until`. Blocking, not spinning: the machine is shared.)"""
+        self.receive(0, utime)  # (at least once: a robot behind the wall clock still hears)
         while not (self.latest is not None and self.latest.utime == utime):
             left = until - time.perf_counter()
             if left <= 0.0:
@@ -296,7 +297,7 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
             if options.lockstep:
                 came = driver.wait(0, now + options.resend)  # (re-sent below until answered)
             else:
-                came = driver.wait(n * period_us, start + n * T + options.deadline)
+                came = driver.wait(n * period_us, max(now, start + n * T) + options.deadline)
                 came = came or driver.latest is not None  # (a late first answer starts too)
             if came:
                 break
