@@ -16,20 +16,17 @@ import itertools
 import json
 import math
 import os
-import re
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_load_typed
 
-from ..scenario.loader import check_yaml_node, dump_scenario, yaml_problem
-from ..scenario.schema import ScenarioError
+from ..scenario.loader import (differences, dump_scenario, load_yaml, read_scenario_file,
+                              scenario_from_text)
+from ..scenario.schema import Scenario, UserError
 from ..station.preflight import load_scenario
 from .compare import variant_scenario
-from .executor import scenario_from_text
 
 @dc.dataclass
 class Range:
@@ -78,7 +75,7 @@ class Point:
     variant: str
     params: dict[str, float]
     scenario_yaml: str  # resolved: what the worker builds
-    key: str  # hash of scenario_yaml and variant
+    key: str  # run_key of its scenario and variant
 
 
 @dc.dataclass
@@ -91,9 +88,17 @@ class Sweep:
     points: list[Point]
 
 
-def run_key(scenario_yaml: str, variant: str) -> str:
-    """Stable across processes and sessions: the table's row identity."""
-    return hashlib.sha256(f"{variant}\n{scenario_yaml}".encode()).hexdigest()[:16]
+def run_key(scenario: Scenario, variant: str) -> str:
+    """The table's row identity, stable across processes and sessions: a hash of the variant
+    and of the fields of `scenario` that differ from the schema's defaults
+    (`loader.differences`; its `variants` left out), so that a schema change that only adds
+    a field with its default keeps every stored run's key. (A change of a default value
+    keeps the keys of the runs that leave it unset although they now simulate another
+    scenario: such a change removes the stored runs it concerns.)"""
+    defaults = type(scenario)()
+    changed = differences(dc.replace(scenario, variants=defaults.variants), defaults)
+    text = json.dumps(changed, sort_keys=True)
+    return hashlib.sha256(f"{variant}\n{text}".encode()).hexdigest()[:16]
 
 
 def metric_names() -> list[str]:
@@ -103,72 +108,50 @@ def metric_names() -> list[str]:
     return list(COMPARISON_KEYS)
 
 
-class _Loader(yaml.SafeLoader):
-    """YAML 1.2 numbers, as Drake's reader takes them: 1e4 is a float, not a string."""
-
-
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float",
-                              re.compile(r"^[-+]?[0-9][0-9_]*(\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-                              list("-+0123456789"))
-
-
 def _read_spec(path: Path) -> SweepSpec:
-    source = str(path)
-    if not path.is_file():
-        raise ScenarioError(f"{source}: no such sweep file")
-    text = path.read_text()
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{source}: not valid YAML: {yaml_problem(e)}") from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a sweep file is a mapping of SweepSpec fields: "
-                            + ", ".join(f.name for f in dc.fields(SweepSpec)))
-    check_yaml_node(data, SweepSpec, "", source)
-    return yaml_load_typed(schema=SweepSpec, data=text, allow_schema_with_no_yaml=True,
-                           retain_map_defaults=False)
+    return load_yaml(read_scenario_file(path, "sweep file"), str(path), SweepSpec)
 
 
 def draw_samples(spec: SweepSpec, source: str) -> list[dict]:
     """The parameter values of every point before the variants: grid x random."""
     for path, values in spec.grid.items():
         if not values:
-            raise ScenarioError(f"{source}: 'grid.{path}' is an empty list; give at least "
+            raise UserError(f"{source}: 'grid.{path}' is an empty list; give at least "
                                 "one value")
     grid = [dict(zip(spec.grid, values)) for values in itertools.product(*spec.grid.values())]
     r = spec.random
     if r is None:
         return grid
     if r.samples < 1:
-        raise ScenarioError(f"{source}: 'random.samples' = {r.samples}; allowed: >= 1")
+        raise UserError(f"{source}: 'random.samples' = {r.samples}; allowed: >= 1")
     if not r.ranges and not r.normal:
-        raise ScenarioError(f"{source}: 'random' has neither 'ranges' nor 'normal'; give "
+        raise UserError(f"{source}: 'random' has neither 'ranges' nor 'normal'; give "
                             "dotted paths with {low, high} or {mean, std}")
     both = [p for p in r.normal if p in r.ranges]
     if both:
-        raise ScenarioError(f"{source}: '{both[0]}' is in both 'random.ranges' and "
+        raise UserError(f"{source}: '{both[0]}' is in both 'random.ranges' and "
                             "'random.normal'")
     for path, normal in r.normal.items():
         if path in spec.grid:
-            raise ScenarioError(f"{source}: '{path}' is in both 'grid' and 'random.normal'")
+            raise UserError(f"{source}: '{path}' is in both 'grid' and 'random.normal'")
         if not (math.isfinite(normal.mean) and math.isfinite(normal.std) and
                 normal.std >= 0.0):
-            raise ScenarioError(f"{source}: 'random.normal.{path}' has mean = {normal.mean}, "
+            raise UserError(f"{source}: 'random.normal.{path}' has mean = {normal.mean}, "
                                 f"std = {normal.std}; allowed: finite, std >= 0")
     for path, span in r.ranges.items():
         where = f"random.ranges.{path}"
         if path in spec.grid:
-            raise ScenarioError(f"{source}: '{path}' is in both 'grid' and 'random.ranges'")
+            raise UserError(f"{source}: '{path}' is in both 'grid' and 'random.ranges'")
         if span.integer and (span.log or not (float(span.low).is_integer() and
                                               float(span.high).is_integer())):
-            raise ScenarioError(f"{source}: '{where}' draws integers: give whole low and high "
+            raise UserError(f"{source}: '{where}' draws integers: give whole low and high "
                                 "and no log")
         if not (math.isfinite(span.low) and math.isfinite(span.high) and
                 span.low <= span.high):
-            raise ScenarioError(f"{source}: '{where}' has low = {span.low} > high = "
+            raise UserError(f"{source}: '{where}' has low = {span.low} > high = "
                                 f"{span.high}; allowed: finite low <= high")
         if span.log and span.low <= 0.0:
-            raise ScenarioError(f"{source}: '{where}' is log-uniform and needs low > 0, got "
+            raise UserError(f"{source}: '{where}' is log-uniform and needs low > 0, got "
                                 f"{span.low}")
     rng = np.random.default_rng(r.seed)
     drawn = []
@@ -191,29 +174,29 @@ def load_sweep(path, duration: float | None = None,
                grid: dict[str, list[float]] | None = None) -> Sweep:
     """Reads a sweep file and resolves (and validates) the scenario of every point;
     `duration` overrides the file's, and `grid` its grid (e.g. one widened past an edge).
-    Raises ScenarioError naming the file and the key."""
+    Raises UserError naming the file and the key."""
     path = Path(path)
     source = str(path)
     spec = _read_spec(path)
     if grid is not None:
         spec = dc.replace(spec, grid=grid)
     if not spec.scenario:
-        raise ScenarioError(f"{source}: 'scenario' (the base scenario file) is missing")
+        raise UserError(f"{source}: 'scenario' (the base scenario file) is missing")
     if not spec.grid and spec.random is None:
-        raise ScenarioError(f"{source}: give the parameters in 'grid' and/or 'random'")
+        raise UserError(f"{source}: give the parameters in 'grid' and/or 'random'")
     if not (path.parent / spec.scenario).is_file():
-        raise ScenarioError(f"{source}: 'scenario': no such file {path.parent / spec.scenario} "
+        raise UserError(f"{source}: 'scenario': no such file {path.parent / spec.scenario} "
                             "(the path is relative to the sweep file's folder)")
     base = load_scenario(path.parent / spec.scenario)
     variants = spec.variants or list(base.variants)
     unknown = [v for v in variants if v not in base.variants]
     if unknown:
-        raise ScenarioError(f"{source}: 'variants': unknown {unknown}; {spec.scenario} has: "
+        raise UserError(f"{source}: 'variants': unknown {unknown}; {spec.scenario} has: "
                             + ", ".join(base.variants))
     known = metric_names()
     bad = [m for m in spec.metrics if m not in known]
     if bad:
-        raise ScenarioError(f"{source}: 'metrics': unknown {bad}; allowed: "
+        raise UserError(f"{source}: 'metrics': unknown {bad}; allowed: "
                             + ", ".join(known))
     duration = spec.duration if duration is None else duration
     fixed = {} if duration is None else {"duration": duration}
@@ -227,7 +210,7 @@ def load_sweep(path, duration: float | None = None,
             points.append(make_point(len(points), variant, params, scenario))
     keys = [p.key for p in points]
     if len(set(keys)) != len(keys):
-        raise ScenarioError(f"{source}: some points resolve to the same scenario (repeated "
+        raise UserError(f"{source}: some points resolve to the same scenario (repeated "
                             "values?); each run must differ")
     parameters = list(spec.grid) + (list(spec.random.ranges) + list(spec.random.normal)
                                     if spec.random else [])
@@ -240,7 +223,7 @@ def make_point(index: int, variant: str, params: dict, scenario) -> Point:
     # A run's key is what it simulates: the other variants' texts do not change it (so
     # writing tuned gains into a variant leaves the stored runs of the others).
     text = dump_scenario(dc.replace(scenario, variants={}))
-    return Point(index, variant, params, text, run_key(text, variant))
+    return Point(index, variant, params, text, run_key(scenario, variant))
 
 
 class RunTimeout(RuntimeError):
@@ -279,7 +262,7 @@ def run_point(scenario_yaml: str, run_timeout: float | None = None) -> dict:
 
     start = time.perf_counter()
     try:
-        scenario = scenario_from_text(scenario_yaml)
+        scenario = scenario_from_text(scenario_yaml, "task scenario", dumped=True)
         result = run_station(build_diagram(scenario), scenario.duration, progress=False,
                              before_run=_deadline_hook(run_timeout))
     except RunTimeout as e:
@@ -331,7 +314,7 @@ class SweepResult:
         planned = {p.key for p in sweep.points}
         foreign = [k for k in self.rows if k not in planned]
         if foreign:
-            raise ScenarioError(
+            raise UserError(
                 f"{self.folder}: holds {len(foreign)} runs of another sweep (or of other "
                 "parameter values / duration); give another --out or remove the folder")
 
@@ -380,7 +363,7 @@ class SweepResult:
         folder = Path(folder)
         info_path = folder / "sweep.json"
         if not info_path.is_file():
-            raise ScenarioError(f"{folder}: not a sweep result folder (no sweep.json)")
+            raise UserError(f"{folder}: not a sweep result folder (no sweep.json)")
         info = json.loads(info_path.read_text())
         rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
         columns = (["key", "index", "variant"] + info["parameters"] + info["metrics"] +

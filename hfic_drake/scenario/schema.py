@@ -2,10 +2,10 @@
 
 A scenario names the arm (a tagged union: `!Lwr4Plus` or `!Panda`, each entry holding its
 model file, frames, q0, null-space joint and torque loop) and the tool, the surface (a tagged
-union: `!Plane` or `!Cylinder`), the controller (a tagged union: `!HybridForceImpedance`,
-`!Conventional`, `!CartesianImpedance`, `!GravityCompensation`), the desired motion (an
-optional approach, then a path on the surface), the desired force, the rates and the
-plant/contact settings.
+union: `!Plane`, `!Cylinder` or `!Sphere`), the controller (a tagged union:
+`!HybridForceImpedance`, `!Conventional`, `!CartesianImpedance`, `!GravityCompensation`), the
+desired motion (an optional approach, then a path on the surface), the desired force, the
+rates and the plant/contact settings.
 
 Naming rule: a schema type is named as its YAML tag (the file format's vocabulary); what is
 built from it is named for its role (`surfaces.PlaneGeometry`, `observer.MomentumObserverSystem`,
@@ -16,7 +16,7 @@ read, write and check scenarios without building anything.
 
 Every field is declared with `param`: its default, unit, one line of meaning and, for a
 number, its allowed range (a bound may name a sibling field), or its choices. That one
-declaration is both what `check_declared` enforces (ScenarioError naming the field and the
+declaration is both what `check_declared` enforces (UserError naming the field and the
 allowed range) and what `hfic schema --markdown` prints as docs/scenario-reference.md.
 `scenario_loader.validate_scenario` walks the tree: `check_declared`, then each dataclass's
 `validate(source, where)` for what a range cannot say (list lengths, finite poses, checks
@@ -33,8 +33,10 @@ from pydrake.common.yaml import yaml_load_typed
 NUM_JOINTS = 7  # every arm of the schema: the laws have one null-space direction
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot be run; the message names the file, the field and what is allowed."""
+class UserError(ValueError):
+    """An error the user causes and can fix, before anything runs: a scenario's field, a flag,
+    a file or a folder. The message names where it is written (the file, the field, the flag)
+    and what is allowed; the command line prints it as one line, `hfic: error: ...`, exit 2."""
 
 
 # The simulated time of one run, for the scenario's `duration` and the --duration flag.
@@ -52,14 +54,15 @@ def range_error(field: str, value, low: float, high: float, low_open: bool = Fal
     if ok:
         return None
     bracket = "(" if low_open else "["
-    return f"'{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}]"
+    close = ")" if high == math.inf else "]"  # (a value must be finite)
+    return f"'{field}' = {value!r} is out of range; allowed {bracket}{low}, {high}{close}"
 
 
 def _require(source: str, field: str, value: float, low: float, high: float,
              low_open: bool = False) -> None:
     error = range_error(field, value, low, high, low_open)
     if error:
-        raise ScenarioError(f"{source}: {error}")
+        raise UserError(f"{source}: {error}")
 
 
 def param(default=dc.MISSING, *, factory=dc.MISSING, meaning: str, unit: str = "",
@@ -94,19 +97,19 @@ def check_declared(node, source: str, where: str) -> None:
 
 def _require_choice(source: str, field: str, value: str, choices) -> None:
     if value not in choices:
-        raise ScenarioError(f"{source}: '{field}' = {value!r}; allowed: "
+        raise UserError(f"{source}: '{field}' = {value!r}; allowed: "
                             + ", ".join(repr(c) for c in choices))
 
 
 def _require_finite(source: str, field: str, values) -> None:
     for i, value in enumerate(values):
         if not math.isfinite(value):
-            raise ScenarioError(f"{source}: '{field}[{i}]' must be finite")
+            raise UserError(f"{source}: '{field}[{i}]' must be finite")
 
 
 def _require_length(source: str, field: str, values, n: int, what: str = "values") -> None:
     if len(values) != n:
-        raise ScenarioError(f"{source}: '{field}' needs {n} {what}")
+        raise UserError(f"{source}: '{field}' needs {n} {what}")
 
 
 def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
@@ -119,18 +122,18 @@ def _transform(xyz, rpy_deg=(0.0, 0.0, 0.0)) -> Transform:
 def _validate_pose(source: str, field: str, X: Transform) -> None:
     """A deterministic pose with finite values (programmatic scenarios skip the YAML walk)."""
     if X.base_frame not in (None, "world"):
-        raise ScenarioError(f"{source}: '{field}.base_frame' = {X.base_frame!r}: poses are in "
+        raise UserError(f"{source}: '{field}.base_frame' = {X.base_frame!r}: poses are in "
                             "the world frame")
     if not X.IsDeterministic():  # (GetDeterministicValue would abort the process)
-        raise ScenarioError(f"{source}: '{field}' is random; give a fixed pose")
+        raise UserError(f"{source}: '{field}' is random; give a fixed pose")
     rotation = X.rotation.value
     values = list(X.translation) + list(getattr(rotation, "deg", [])) + \
         [getattr(rotation, "angle_deg", 0.0)] + list(getattr(rotation, "axis", []))
     if not all(math.isfinite(v) for v in values):
-        raise ScenarioError(f"{source}: '{field}' has a value that is not finite: "
+        raise UserError(f"{source}: '{field}' has a value that is not finite: "
                             f"translation {list(X.translation)}, rotation {rotation}")
     if hasattr(rotation, "axis") and not any(rotation.axis):
-        raise ScenarioError(f"{source}: '{field}.rotation.axis' must not be zero")
+        raise UserError(f"{source}: '{field}.rotation.axis' must not be zero")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -235,7 +238,22 @@ class Cylinder(_SurfaceEntry):
     SHAPES = ("Cylinder",)
 
 
-Surface = Plane | Cylinder
+@dc.dataclass
+class Sphere(_SurfaceEntry):
+    """A ball (a dome): the model's `surface` sphere; the path's (u, v) are its azimuth about
+    world z from world x and its elevation (rad), in the upper half."""
+
+    model: str = param("package://hfic_drake/sphere.sdf",
+                       meaning="model file with one link and a Sphere collision geometry "
+                       "'surface'")
+    X_WS: Transform = param(factory=lambda: _transform([0.55, 0.0, 0.1]), unit="m, deg",
+                            meaning="pose of the model frame (the sphere's centre) in the "
+                            "world")
+
+    SHAPES = ("Sphere",)
+
+
+Surface = Plane | Cylinder | Sphere
 
 
 # ---------------------------------------------------------------------------------------------
@@ -381,13 +399,13 @@ class Approach:
         path starts."""
         a, b = self, self.activation
         if a.controller.normal_stiffness * a.depth <= b.threshold:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: '{where}.depth' ({a.depth} m) times "
                 f"'{where}.controller.normal_stiffness' ({a.controller.normal_stiffness} "
                 f"N/m) must exceed '{where}.activation.threshold' ({b.threshold} N), or "
                 "the force controller never takes over")
         if a.hold < b.dwell + b.blend_time:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: '{where}.hold' ({a.hold} s) must be at least "
                 f"'{where}.activation.dwell' + 'blend_time' ({b.dwell + b.blend_time} s), "
                 "so that the path starts under force control")
@@ -460,7 +478,7 @@ class Lissajous:
         for name in ("center_uv", "amplitude_uv", "frequency_ratio"):
             _require_length(source, f"{where}.{name}", getattr(self, name), 2)
         if not any(self.amplitude_uv):
-            raise ScenarioError(f"{source}: '{where}.amplitude_uv' must not be all zero")
+            raise UserError(f"{source}: '{where}.amplitude_uv' must not be all zero")
 
 
 @dc.dataclass
@@ -514,11 +532,11 @@ class ForceSteps:
 
     def validate(self, source: str, where: str) -> None:
         if len(self.values) != len(self.times) + 1:
-            raise ScenarioError(f"{source}: '{where}' needs one more value than times, got "
+            raise UserError(f"{source}: '{where}' needs one more value than times, got "
                                 f"{len(self.values)} values and {len(self.times)} times")
         if any(b - a < self.ramp_time for a, b in zip(self.times, self.times[1:])) or \
                 any(t < 0.0 for t in self.times):
-            raise ScenarioError(f"{source}: '{where}.times' must be >= 0 and at least "
+            raise UserError(f"{source}: '{where}.times' must be >= 0 and at least "
                                 f"ramp_time ({self.ramp_time} s) apart, got {self.times}")
 
     def highest(self) -> float:
@@ -590,7 +608,7 @@ class Sensing:
     def validate(self, source: str, where: str) -> None:
         if (self.position_noise_std or self.velocity_noise_std or self.torque_noise_std) and \
                 not self.measurement_delay:
-            raise ScenarioError(f"{source}: sensing noise needs '{where}.measurement_delay: "
+            raise UserError(f"{source}: sensing noise needs '{where}.measurement_delay: "
                                 "true' (the noise is added by the sampling sensors)")
 
 
@@ -605,30 +623,40 @@ class FlexibleJointParameters:
     where it comes from; the shaped motor inertia B_theta / B is `robot.motor_inertia_scale`,
     one value for both torque loops)."""
 
-    # (Checked by `check`, which the torque loop's builder also runs: the notes say what.)
+    # (Checked by `check`, which the torque loop's builder also runs: the declared ranges
+    # and the lengths.)
     gear_ratio: list[float] = param(factory=lambda: [160.0] * NUM_JOINTS,
-                                    note="7 values > 0", meaning="N, motor to link")
+                                    range=(0.0, math.inf), low_open=True, note="7 values",
+                                    meaning="N, motor to link")
     rotor_inertia: list[float] = param(
         factory=lambda: [1.7e-4, 1.7e-4, 1.2e-4, 1.2e-4, 1.2e-4, 7.2e-5, 7.2e-5],
-        unit="kg m^2", note="7 values > 0", meaning="J_m, motor side")
+        unit="kg m^2", range=(0.0, math.inf), low_open=True, note="7 values",
+        meaning="J_m, motor side")
     stiffness: list[float] = param(
         factory=lambda: [1.0e4, 1.0e4, 6.0e3, 6.0e3, 6.0e3, 2.0e3, 2.0e3], unit="Nm/rad",
-        note="7 values > 0", meaning="K, of the joint (gear and torque sensor)")
+        range=(0.0, math.inf), low_open=True, note="7 values",
+        meaning="K, of the joint (gear and torque sensor)")
     damping: list[float] = param(factory=lambda: [10.0, 10.0, 5.0, 5.0, 1.0, 0.5, 0.1],
-                                 unit="Nm s/rad", note="7 values >= 0",
+                                 unit="Nm s/rad", range=(0.0, math.inf), note="7 values",
                                  meaning="D, of the joint")
     motor_friction: list[float] = param(factory=lambda: [0.5] * NUM_JOINTS, unit="Nm s/rad",
-                                        note="7 values >= 0", meaning="F, viscous, motor side")
-    friction_compensation: float = param(0.0, note="in [0, 1]",
+                                        range=(0.0, math.inf), note="7 values",
+                                        meaning="F, viscous, motor side")
+    friction_compensation: float = param(0.0, range=(0.0, 1.0),
                                          meaning="c: the share of F the controller cancels")
-    torque_damping_ratio: float = param(0.7, note=">= 0", meaning="of the torque loop "
-                                        "against a blocked link")
+    torque_damping_ratio: float = param(0.7, range=(0.0, math.inf), meaning="of the torque "
+                                        "loop against a blocked link")
     torque_limit: list[float] | None = param(
         factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0], unit="Nm",
-        note="7 values > 0, or null", meaning="limit of the command u; null: none")
+        range=(0.0, math.inf), low_open=True, note="7 values, or null",
+        meaning="limit of the command u; null: none")
     motor_torque_limit: list[float] | None = param(
         factory=lambda: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0], unit="Nm",
-        note="7 values > 0, or null", meaning="limit of the motor torque tau_m; null: none")
+        range=(0.0, math.inf), low_open=True, note="7 values, or null",
+        meaning="limit of the motor torque tau_m; null: none")
+
+    _VECTORS = ("gear_ratio", "rotor_inertia", "stiffness", "damping", "motor_friction",
+                "torque_limit", "motor_torque_limit")
 
     def __post_init__(self):
         self.check()
@@ -642,27 +670,22 @@ class FlexibleJointParameters:
         return v
 
     def check(self) -> None:
-        """Raises ValueError on a malformed field (also run by the torque loop's builder, since
-        yaml_load_typed sets fields after construction)."""
-        for name in ("gear_ratio", "rotor_inertia", "stiffness"):
-            if np.any(self.vector(name) <= 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
-        for name in ("damping", "motor_friction"):
-            if np.any(self.vector(name) < 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be non-negative")
-        for name in ("torque_limit", "motor_torque_limit"):
-            if getattr(self, name) is not None and np.any(self.vector(name) <= 0.0):
-                raise ValueError(f"FlexibleJointParameters.{name} must be positive")
-        if not 0.0 <= self.friction_compensation <= 1.0:
-            raise ValueError("FlexibleJointParameters.friction_compensation must be in [0, 1]")
-        if self.torque_damping_ratio < 0.0:
-            raise ValueError("FlexibleJointParameters.torque_damping_ratio must be >= 0")
+        """Raises ValueError on a malformed field, a list of the wrong length or a value out
+        of its declared range (also run by the torque loop's builder, since yaml_load_typed
+        sets fields after construction)."""
+        for name in self._VECTORS:
+            if getattr(self, name) is not None:
+                self.vector(name)
+        try:
+            check_declared(self, "FlexibleJointParameters", "")
+        except UserError as e:
+            raise ValueError(str(e)) from None
 
     def validate(self, source: str, where: str) -> None:
         try:
             self.check()
         except ValueError as e:
-            raise ScenarioError(f"{source}: '{where}': {e}") from None
+            raise UserError(f"{source}: '{where}': {e}") from None
 
 
 @dc.dataclass
@@ -729,7 +752,7 @@ class _ArmEntry:
 
     def validate(self, source: str, where: str) -> None:
         if len(self.q0_deg) != NUM_JOINTS:
-            raise ScenarioError(f"{source}: '{where}.q0_deg' needs {NUM_JOINTS} joint angles, "
+            raise UserError(f"{source}: '{where}.q0_deg' needs {NUM_JOINTS} joint angles, "
                                 f"got {len(self.q0_deg)}")
 
 
@@ -904,7 +927,7 @@ class Scenario:
         """The checks that span several fields."""
         ratio = self.torque_loop_rate / self.controller_rate
         if abs(ratio - round(ratio)) > 1e-9:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: 'torque_loop_rate' ({self.torque_loop_rate}) must be an integer "
                 f"multiple of 'controller_rate' ({self.controller_rate})")
         if isinstance(torque_loop_of(self), FlexibleJoint):  # (B_theta / B divides the law)
@@ -920,7 +943,7 @@ class Scenario:
         coulomb, _ = self.robot.joint_friction.torques()
         if np.any(coulomb > 0.0) and self.plant_config.discrete_contact_approximation not in \
                 SAP_APPROXIMATIONS:
-            raise ScenarioError(
+            raise UserError(
                 f"{source}: 'robot.joint_friction.coulomb' needs a SAP solver (its stiction is "
                 "a SAP constraint): 'plant_config.discrete_contact_approximation' must be one "
                 f"of {', '.join(repr(a) for a in SAP_APPROXIMATIONS)}, got "
@@ -929,7 +952,7 @@ class Scenario:
             self.approach.validate_hand_over(source, "approach")
         highest = self.desired_force.highest()
         if not highest < self.safety.max_contact_force:
-            raise ScenarioError(f"{source}: 'safety.max_contact_force' "
+            raise UserError(f"{source}: 'safety.max_contact_force' "
                                 f"({self.safety.max_contact_force} N) must exceed the desired "
                                 f"force ({highest} N)")
 

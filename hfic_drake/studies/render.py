@@ -5,7 +5,7 @@ force error budget, the robustness study, each further arm's section, and the ta
 from pathlib import Path
 
 from ..analysis.report import format_comparison
-from ..analysis.speed_study import Onset, curves_from_dict, format_speed_curves
+from ..analysis.speed_study import Onset, curves_from_dict, format_speed_curves, onset_text
 from . import robustness
 from .budget import format_budget
 from .catalog import (ARMS, BUDGET, COMMAND, DIFFERENCES, EXPERIMENTS, FACTORS_TABLE,
@@ -13,7 +13,7 @@ from .catalog import (ARMS, BUDGET, COMMAND, DIFFERENCES, EXPERIMENTS, FACTORS_T
                       SENSITIVITY_HYBRID, SENSITIVITY_HYBRID_SCALES, SENSITIVITY_SCALES, SPEED,
                       TITLES, Arm, all_tables, speed_table, tuning_sweeps)
 from .criteria import (DEGRADES, NO, RECOVERS, ROBUSTNESS_COMMAND, UNDECIDED, UNDECIDED_RULE,
-                       YES, claims, onset_text, robustness_criteria)
+                       YES, claims, robustness_criteria)
 from .preset import IMPERFECTIONS, PRESET, drawn_fields
 from .tables import LikeForLike, has, like_for_like, load, stored_curves, stored_tables
 from .tuning import scenario_gains, tuned_gains, tuning_grid
