@@ -493,8 +493,8 @@ def _driver_process(args) -> int:
     run = commands.robot_command if args.command == "robot" else commands.control_command
     try:
         return run(args, scenario, log_path)
-    except ScenarioError as e:  # from the builder (e.g. an unreachable path) or the bus
-        raise ScenarioError(f"{_source(args)}: {e}") from None
+    except UserError as e:  # from the builder (e.g. an unreachable path) or the bus
+        raise UserError(f"{_source(args)}: {e}") from None
 
 
 def _controller_label(scenario) -> str:

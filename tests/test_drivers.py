@@ -19,7 +19,7 @@ from hfic_drake.drivers.bus import DEFAULT_URL, ROUTE_FIX, parse_url
 from hfic_drake.drivers.wire import (IIWA, PANDA, SKIP, STOP, ControllerWire, RobotWire,
                                      check_command, check_status)
 from hfic_drake.scenario.resources import diagrams_dir
-from hfic_drake.scenario.schema import ScenarioError
+from hfic_drake.scenario.schema import UserError
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.station.results import SimulationResult
 from hfic_drake.station.simulation import simulate
@@ -155,12 +155,12 @@ def test_unusable_statuses_and_commands_are_named():
 def test_the_bus_url_is_checked():
     assert DEFAULT_URL == DrakeLcm().get_lcm_url()  # Drake's default
     assert parse_url(DEFAULT_URL) == ("239.255.76.67", 7667, 0)
-    with pytest.raises(ScenarioError, match="--allow-network"):
+    with pytest.raises(UserError, match="--allow-network"):
         parse_url("udpm://239.241.129.92:20185?ttl=1")
     assert parse_url("udpm://239.241.129.92:20185?ttl=1", allow_network=True)[2] == 1
-    with pytest.raises(ScenarioError, match="inside one process"):
+    with pytest.raises(UserError, match="inside one process"):
         parse_url("memq://")
-    with pytest.raises(ScenarioError, match="not a multicast group"):
+    with pytest.raises(UserError, match="not a multicast group"):
         parse_url("udpm://10.0.0.1:20185?ttl=0")
 
 

@@ -123,7 +123,7 @@ class _Gravity:
 def check_wire_scenario(scenario: sc.Scenario) -> None:
     """The scenario's controllers must read what the driver messages carry."""
     if not uses_observer(scenario):
-        raise sc.ScenarioError(
+        raise sc.UserError(
             f"sensing.force_source: !{type(scenario.sensing.force_source).__name__} is not on "
             "the drivers' messages (they carry joint positions, velocities and torques); "
             "between processes use !MomentumObserver")
