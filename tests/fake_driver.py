@@ -57,7 +57,8 @@ def main():
     lcm.Subscribe(f"{prefix}_COMMAND",
                   lambda data: commands.append(command_type.decode(data)))
     guard = GUARD if arm == "iiwa" else 0
-    for i in range(STATUSES):
+    fatal = fault in ("joints", "mode")  # (the controller stops at the first: none answered)
+    for i in range(50 if fatal else STATUSES):
         utime = 1000 * i
         garbage = fault == "bad" and i % 50 == 25
         if fault == "bad" and i in BACKWARDS:
@@ -66,7 +67,7 @@ def main():
             lcm.Publish(f"{prefix}_STATUS", b"not a status")
         else:
             lcm.Publish(f"{prefix}_STATUS", status(arm, utime, q0, fault, i).encode())
-        answered = (i >= guard and not garbage
+        answered = (not fatal and i >= guard and not garbage
                     and not (fault == "bad" and (i in NAN or i in BACKWARDS)))
         until = time.perf_counter() + (10.0 if answered else 0.05)
         while time.perf_counter() < until and not (
