@@ -2,21 +2,27 @@
 
     hfic run [SCENARIO] [--scenario-text YAML] [--duration S] [--out DIR] [--strict]
              [--graphviz FILE] [--json FILE] [--meshcat [--meshcat-port P]] [--html FILE]
-    hfic compare SCENARIO [--scenario-text YAML] [--duration S] [--variants A,B]
-             [--out DIR] [--json FILE] [--html DIR] [--strict]
+    hfic compare [SCENARIO] [--scenario-text YAML] [--duration S] [--variants A,B]
+             [--out DIR] [--json FILE] [--html DIR] [--save-logs] [--strict]
              [--workers N | --scheduler ADDRESS]
-    hfic speed-limit SCENARIO [--scenario-text YAML] [--variants A,B] [--scales S1,S2,...]
+    hfic speed-limit [SCENARIO] [--scenario-text YAML] [--variants A,B] [--scales S1,S2,...]
              [--ratio FASTER,SLOWER] [--out DIR] [--json FILE]
              [--workers N | --scheduler ADDRESS]
+    hfic check [SCENARIO] [--scenario-text YAML] [--duration S] [--variant NAME] [--print]
+    hfic plot LOG... [--labels A,B] [--out DIR] [--html DIR]
     hfic sweep SWEEP_FILE [--out DIR] [--duration S] [--run-timeout S] [--resume]
-             [--best METRIC [--maximize] [--valid-only]] [--workers N | --scheduler ADDRESS]
+             [--best METRIC [--maximize]] [--all-runs] [--workers N | --scheduler ADDRESS]
     hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] [--pareto METRIC METRIC]
-             [--maximize]
-    hfic schema [--markdown]
+             [--maximize] [--all-runs]
+    hfic list
+    hfic schema [--arm lwr4plus|panda] [--markdown]
     hfic reproduce [--tune] [--run [--only NAMES]] [--budget] [--robustness] [--workers N]
              [--check]
     hfic robot SCENARIO [--lcm URL] [--lockstep] [--out DIR] [--json FILE] ...  (drivers/)
     hfic control SCENARIO [--lcm URL] [--lockstep] [--out DIR] [--json FILE] ...
+    hfic --version
+
+SCENARIO (and SWEEP_FILE) is a file, or a shipped one's name from any folder (`hfic list`).
 
 Outputs (docs/cli.md, "Where results go"): the names hfic chooses carry a short hash of the
 effective scenario (`out/<scenario>_<controller>_<hash>.npz`), so different runs never share
@@ -45,8 +51,9 @@ from .analysis.report import format_comparison, format_summary
 from .control.robot_model import SingularityError
 from .runs.executor import TasksInterrupted
 from .scenario.loader import dump_scenario
-from .scenario.resources import diagrams_dir
-from .scenario.schema import DURATION_RANGE, SPEED_SCALE_RANGE, UserError, range_error
+from .scenario.resources import diagrams_dir, resolve_file
+from .scenario.schema import (DURATION_RANGE, NAMED_ARMS, SPEED_SCALE_RANGE, ArmFromFile,
+                              UserError, range_error)
 from .station import interrupts
 from .station.preflight import load_scenario
 from .station.results import StopKind, scenario_hash
@@ -69,6 +76,26 @@ def _noted(message: str, after: float = 1.0):
         yield timer.cancel
     finally:
         timer.cancel()
+
+
+def _compile_note(where: str = "") -> float | None:
+    """Says on stderr, before the first build after an install or an update, that the
+    control laws are compiled now, once (numba; station/kernels.py); returns when that
+    began, or None when they are cached and nothing was said."""
+    from .station.kernels import kernels_cached
+
+    if kernels_cached():
+        return None
+    print(f"compiling the control laws{where} (numba, once after an install or an update: "
+          "later runs load them from its cache; about a minute on a free core) ...",
+          file=sys.stderr, flush=True)
+    return time.perf_counter()
+
+
+def _compiled(since: float | None) -> None:
+    if since is not None:
+        print(f"compiled the control laws in {time.perf_counter() - since:.0f} s",
+              file=sys.stderr, flush=True)
 
 
 def _check_flag(flag: str, value, low, high, low_open=False) -> None:
@@ -119,11 +146,28 @@ def _load(args):
         _check_flag("--meshcat-port", args.meshcat_port, 0, 65535)
     if getattr(args, "duration", None) is not None:
         _check_flag("--duration", args.duration, *DURATION_RANGE, True)
+    path = _scenario_file(args.scenario)
     with _noted(f"loading and checking {args.scenario}"):
-        scenario = load_scenario(args.scenario, args.scenario_text)
+        scenario = load_scenario(path, args.scenario_text)
     if getattr(args, "duration", None) is not None:
         scenario.duration = args.duration
     return scenario
+
+
+def _scenario_file(name: str, kind: str = "scenario") -> Path:
+    """The file a SCENARIO (or SWEEP_FILE) argument means: a file of that name, else the
+    shipped one it names (`hfic list`)."""
+    path = resolve_file(name, kind)
+    if not path.exists():
+        raise UserError(f"{name}: no such {kind} file, nor a shipped {kind} of that name "
+                            "(hfic list names them)")
+    return path
+
+
+def _arm_label(scenario) -> str:
+    arm = scenario.robot.arm
+    return f"the arm of {arm.model}" if isinstance(arm, ArmFromFile) else \
+        f"the {type(arm).__name__}"
 
 
 def _source(args) -> str:
@@ -191,8 +235,13 @@ def _compare(args) -> int:
     _check_output("--out", figure, overwrite=args.overwrite)
     for name in names if args.html else ():
         _check_output("--html", Path(args.html) / f"{name}.html", overwrite=args.overwrite)
+    logs = {name: _log_path(args, text, name) for name, text in zip(names, texts)} \
+        if args.save_logs else {}
+    for log in logs.values():
+        _check_output("--out", log, overwrite=args.overwrite)
     try:
         with _parallel(args, in_process=bool(args.html)) as (client, stop):  # Meshcat: here
+            _compile_note("" if client is None else " in each worker")
             runs = compare(scenario, names, html_dir=args.html, client=client, stop=stop,
                            title=stem)
     except UserError as e:  # from the builder: blame the source
@@ -202,7 +251,7 @@ def _compare(args) -> int:
                     "stop_reason": results[name].stop_reason}
              for name, (_, metrics) in runs.items()}
     first = results[names[0]]
-    print(f"{stem} on the {type(scenario.robot.arm).__name__}: path phase "
+    print(f"{stem} on {_arm_label(scenario)}: path phase "
           f"{first.path_start_time:.3f} ... {first.path_end_time:.3f} s")
     if first.t[-1] < first.path_start_time:
         print(f"note: the runs end at {first.t[-1]:.3f} s, before the path begins: the "
@@ -213,9 +262,71 @@ def _compare(args) -> int:
     if args.json:
         _write(args.json, json.dumps(table, indent=2) + "\n")
         print(f"wrote the table to {args.json}")
+    for name, log in logs.items():
+        print(f"wrote the log of '{name}' to {results[name].save(log)}")
     for name, result in results.items():
         _report_violations(f"variant '{name}'", result)
     return _safety_exit(args, results)
+
+
+def _log_labels(paths: list[Path]) -> tuple[str, list[str]]:
+    """The name the logs share (the scenario's) and a name per log: the file names without
+    hfic's hash and without what they share: tilt_hybrid_7734473a.npz,
+    tilt_conventional_54979505.npz -> tilt; hybrid, conventional."""
+    stems = [re.sub(r"_[0-9a-f]{8}$", "", p.stem) for p in paths]
+    common = os.path.commonprefix(stems) if len(stems) > 1 else ""
+    common = common[:common.rfind("_") + 1]
+    return common.rstrip("_") or stems[0], [stem[len(common):] or stem for stem in stems]
+
+
+def _plot(args) -> int:
+    """The comparison figure and (--html) the playback pages of saved logs, without
+    simulating again."""
+    import zipfile
+
+    from .analysis.figures import scenario_figure
+    from .scenario.loader import scenario_from_text
+    from .station.results import SimulationResult
+
+    paths = [Path(p) for p in args.logs]
+    stem, labels = _log_labels(paths)
+    labels = [n.strip() for n in args.labels.split(",")] if args.labels else labels
+    if len(labels) != len(paths) or len(set(labels)) != len(labels) or not all(labels):
+        raise UserError(f"--labels {args.labels!r}: one distinct name per log "
+                            f"({len(paths)} logs)" if args.labels else
+                            "two logs have the same name; give --labels A,B,...")
+    results = {}
+    for label, path in zip(labels, paths):
+        try:
+            results[label] = SimulationResult.load(path)
+        except FileNotFoundError:
+            raise UserError(f"{path}: no such log") from None
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as e:
+            raise UserError(f"{path}: not a log of hfic run or compare --save-logs "
+                                f"({type(e).__name__}: {e})") from None
+    scenario = scenario_from_text(next(iter(results.values())).scenario_yaml, dumped=True)
+    drawn = scenario_hash(*labels, *(r.scenario_yaml for r in results.values()))
+    figure = Path(args.out) / f"{stem}_plot_{drawn}.png"
+    _check_output("--out", figure, overwrite=args.overwrite)
+    pages = {label: Path(args.html) / f"{label}.html" for label in labels} if args.html else {}
+    for page in pages.values():
+        _check_output("--html", page, overwrite=args.overwrite)
+    for label, result in results.items():
+        print(f"{label}: {paths[labels.index(label)]} ({result.produced_by()})")
+    print(f"wrote the figure to {scenario_figure(results, scenario, stem, figure)}")
+    if pages:
+        from .station.builder import build_diagram
+        from .station.simulation import replay_to_html
+        from .systems import visualization
+
+        for label, page in pages.items():
+            result = results[label]
+            meshcat = visualization.start_meshcat(port=0)
+            station = build_diagram(scenario_from_text(result.scenario_yaml, dumped=True),
+                                    meshcat=meshcat)
+            size = replay_to_html(station, result, meshcat, page, f"{stem}: {label}")
+            print(f"wrote the playback page {page} ({size / 1e6:.2f} MB)")
+    return 0
 
 
 def _scales(text: str) -> list[float]:
@@ -259,6 +370,7 @@ def _speed_limit(args) -> int:
     figure = Path(args.out) / f"{stem}_speed_curves_{run_hash}.png"
     _check_output("--out", figure, overwrite=args.overwrite)
     with _parallel(args) as (client, stop):
+        _compile_note("" if client is None else " in each worker")
         curves = speed_curves(scenario, names, scales, client=client, stop=stop)
     print(format_speed_curves(curves))
     out = save_speed_curves(curves, f"{stem}: speed curves", figure, args.json, faster, slower)
@@ -303,35 +415,33 @@ def _add_overwrite_argument(parser):
 
 
 def _sweep(args) -> int:
-    if args.paths[0] == "plot":
-        return _sweep_plot(args)
     from .runs.sweep import SweepResult, VALIDITY_METRICS, best_points, load_sweep, run_sweep
-
-    if len(args.paths) != 1:
-        raise UserError("hfic sweep takes one sweep file (or: hfic sweep plot DIR)")
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers must be at least 1, got {args.workers}")
     if args.run_timeout is not None and not args.run_timeout > 0:
         raise UserError(f"--run-timeout must be positive, got {args.run_timeout}")
     if args.duration is not None and not args.duration > 0:
         raise UserError(f"--duration must be positive, got {args.duration}")
-    sweep = load_sweep(args.paths[0], args.duration)  # every point checked before any run
+    # Every point is checked before any run.
+    sweep = load_sweep(_scenario_file(args.sweep_file, "sweep"), args.duration)
     if args.best not in sweep.metrics:
         raise UserError(f"--best: '{args.best}' is not among the sweep's metrics: "
                             + ", ".join(sweep.metrics))
     missing = [m for m in VALIDITY_METRICS if m not in sweep.metrics]
-    if args.valid_only and missing:
-        raise UserError(f"--valid-only needs the sweep's metrics to include {missing}")
+    if missing and not args.all_runs:
+        raise UserError(f"{args.sweep_file}: 'metrics' must include {missing}, which judge "
+                            "a run valid (or rank every finished run: --all-runs)")
     # The default folder is named by the sweep's runs: the identical sweep resumes there.
     out = Path(args.out) if args.out else Path("out") / "sweeps" / (
-        f"{Path(args.paths[0]).stem}_{scenario_hash(*(p.key for p in sweep.points))}")
+        f"{Path(args.sweep_file).stem}_{scenario_hash(*(p.key for p in sweep.points))}")
     if args.resume and not (out / "runs").is_dir():
         raise UserError(f"--resume: {out} holds no runs to resume")
     variants = list(dict.fromkeys(p.variant for p in sweep.points))
-    print(f"{args.paths[0]}: {len(sweep.points)} runs ({len(variants)} variants x "
+    print(f"{args.sweep_file}: {len(sweep.points)} runs ({len(variants)} variants x "
           f"{len(sweep.points) // len(variants)} points) into {out}", flush=True)
     try:
         with _parallel(args) as (client, stop):
+            _compile_note(" in each worker")
             status = run_sweep(sweep, out, client, args.run_timeout, stop)
             if status.interrupted:
                 raise TasksInterrupted()
@@ -348,8 +458,19 @@ def _sweep(args) -> int:
     for _, row in frame[frame["status"] != "ok"].iterrows():
         print(f"  {row['status']} {row['variant']} "
               + ", ".join(f"{p}={row[p]:g}" for p in sweep.parameters) + f": {row['error']}")
-    best = best_points(frame, args.best, args.maximize, args.valid_only)
-    among = " among the valid runs" if args.valid_only else ""
+    ok = frame[frame["status"] == "ok"]
+    invalid = ok[ok["valid"] != True]  # noqa: E712
+    print(f"{len(ok) - len(invalid)} of the {len(ok)} ok runs are valid (no contact-loss phase, "
+          "inside the robot's envelope)" + (":" if len(invalid) else ""))
+    for _, row in invalid.iterrows():
+        why = [f"{row['contact_loss_count']:g} contact-loss phases"] \
+            if row.get("contact_loss_count", 0) else []
+        why += [f"outside the envelope ({row.get('envelope_violation')})"] \
+            if not row.get("within_envelope", True) else []
+        print(f"  not valid {row['variant']} "
+              + ", ".join(f"{p}={row[p]:g}" for p in sweep.parameters) + ": " + "; ".join(why))
+    best = best_points(frame, args.best, args.maximize, valid_only=not args.all_runs)
+    among = "" if args.all_runs else " among the valid runs"
     if best.empty:
         print(f"no ok run{among} to rank by {args.best}")
         return 0
@@ -367,10 +488,7 @@ def _sweep_plot(args) -> int:
     from .analysis import sweep_figures
     from .runs.sweep import SweepResult
 
-    if len(args.paths) != 2:
-        raise UserError("usage: hfic sweep plot DIR [--x PATH [--y PATH] --metric NAME] "
-                            "[--pareto METRIC METRIC]")
-    folder = Path(args.paths[1])
+    folder = Path(args.folder)
     frame = SweepResult.load(folder)
     parameters, metrics = frame.attrs["parameters"], frame.attrs["metrics"]
     if args.x is None and args.pareto is None:
@@ -393,14 +511,17 @@ def _sweep_plot(args) -> int:
     written = []
     if args.x is not None:
         if args.y is not None:
-            written.append(sweep_figures.heatmap(frame, args.x, args.y, args.metric, line))
+            written.append(sweep_figures.heatmap(frame, args.x, args.y, args.metric, line,
+                                                 args.all_runs))
         else:
             others = [p for p in parameters if p != args.x and frame[p].nunique() > 1]
-            written.append(sweep_figures.lines(frame, args.x, args.metric, line, others))
+            written.append(sweep_figures.lines(frame, args.x, args.metric, line, others,
+                                               args.all_runs))
     if pareto is not None:
         a, b = args.pareto
         written.append(sweep_figures.pareto(frame, a, b, pareto,
-                                            maximize=(a, b) if args.maximize else ()))
+                                            maximize=(a, b) if args.maximize else (),
+                                            all_runs=args.all_runs))
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -414,13 +535,73 @@ def _schema(args) -> int:
     else:
         from .scenario.reference import default_yaml
 
-        print(default_yaml(), end="")
+        print(default_yaml(_STARTING_ARMS[args.arm]), end="")
     return 0
+
+
+# `hfic schema --arm NAME`: the shipped arms (an !ArmFromFile needs a model to start from).
+_STARTING_ARMS = {cls.__name__.lower(): cls for cls in NAMED_ARMS}
+
+
+def _list(args) -> int:
+    from .scenario.resources import description, shipped
+
+    for kind, how in (("scenario", "hfic run NAME, hfic compare NAME"),
+                      ("sweep", "hfic sweep NAME")):
+        files = shipped(kind)
+        width = max(map(len, files))
+        print(f"shipped {kind}s ({how}; from any folder):")
+        for name, path in files.items():
+            print(f"  {name:<{width}}  {description(path)}")
+    return 0
+
+
+def _check(args) -> int:
+    """Every check a run makes before it simulates, for the scenario and each variant (or
+    the one of --variant): the loader's, the model files', the builder's (the inverse
+    kinematics along the path); `--print` writes the effective scenario."""
+    from .runs.compare import variant_scenario
+    from .scenario.reference import scenario_yaml
+    from .station.builder import build_diagram
+
+    scenario = _load(args)
+    if args.variant is not None and args.variant not in scenario.variants:
+        raise UserError(f"--variant: unknown '{args.variant}'; the scenario has: "
+                            + ", ".join(scenario.variants))
+    runs = {args.variant: variant_scenario(scenario, args.variant)} if args.variant else \
+        {"": scenario, **{n: variant_scenario(scenario, n) for n in scenario.variants}}
+    report = sys.stderr if args.print else sys.stdout  # (--print: stdout is the YAML)
+    compiling = _compile_note()
+    for name, run in runs.items():
+        what = f"variant '{name}'" if name else "the scenario"
+        with _noted(f"building the diagram of {what}"):
+            try:
+                build_diagram(run)
+            except UserError as e:
+                raise UserError(f"{_source(args)}" + (f": variants.{name}" if name else "")
+                                    + f": {e}") from None
+        _compiled(compiling)
+        compiling = None
+        print(f"ok: {what} ({type(run.controller).__name__} on {_arm_label(run)}, "
+              f"{type(run.surface).__name__}, {type(run.path).__name__} path, "
+              f"{run.duration:g} s): every pre-run check passed, the path is reachable",
+              file=report)
+    if args.print:
+        print(scenario_yaml(runs[args.variant or ""]), end="")
+    return 0
+
+
+def _version() -> str:
+    import importlib.metadata
+
+    return (f"hfic {importlib.metadata.version('hfic_drake')} (Drake "
+            f"{importlib.metadata.version('drake')}, Python {sys.version.split()[0]})")
 
 
 def _add_scenario_arguments(parser):
     parser.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO),
-                        help="scenario YAML file (default: diagrams/approach_flat.yaml)")
+                        help="a scenario file, or a shipped scenario's name from any folder "
+                        "(hfic list; default: approach_flat)")
     parser.add_argument("--scenario-text", default="",
                         help="YAML applied on top of the file, e.g. 'duration: 1.0'")
     parser.add_argument("--duration", type=float, default=None,
@@ -445,14 +626,18 @@ def _run(args) -> int:
 
     def built(station):
         built_note()
+        _compiled(compiling)
         if args.graphviz:
             _write(args.graphviz, station.diagram.GetGraphvizString(max_depth=2))
             print(f"wrote the diagram's Graphviz to {args.graphviz}")
-        print(f"simulating {args.scenario} on the {type(scenario.robot.arm).__name__} for "
+        print(f"simulating {args.scenario} on {_arm_label(scenario)} for "
               f"{scenario.duration:.3f} s ...", flush=True)
 
     try:
+        compiling = _compile_note()
         with _noted("building the diagram") as built_note:
+            if compiling is not None:
+                built_note()  # (said already)
             result = simulate(scenario, meshcat=meshcat, html=args.html, live=args.meshcat,
                               on_built=built, title=f"{Path(args.scenario).stem}: "
                               f"{_controller_label(scenario)}")
@@ -538,11 +723,39 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(EXIT_USER_ERROR)
 
 
+def _add_all_runs_argument(parser, what: str) -> None:
+    parser.add_argument("--all-runs", action="store_true",
+                        help=f"{what} every finished run, also those that are not valid (a "
+                        "contact-loss phase, outside the robot's envelope); by default only "
+                        "the valid ones")
+
+
+def _sweep_plot_parser() -> argparse.ArgumentParser:
+    """`hfic sweep plot DIR ...`: a command of its own under `sweep` (its own --help)."""
+    plot = _Parser(prog="hfic sweep plot", description="Figures of a sweep's table "
+                   "(docs/sweeps.md, Plots): valid runs drawn filled, the others marked.")
+    plot.add_argument("folder", metavar="DIR", help="a sweep's result folder")
+    plot.add_argument("--x", default=None, help="parameter (dotted path) on the x axis (log "
+                      "when its values are log-spaced)")
+    plot.add_argument("--y", default=None, help="second parameter: a heatmap")
+    plot.add_argument("--metric", default="force_rms_error_N",
+                      help="the metric drawn against --x (and --y)")
+    plot.add_argument("--pareto", nargs=2, default=None, metavar="METRIC",
+                      help="scatter of two metrics with the Pareto front of the valid runs "
+                      "(lower is better, or higher with --maximize)")
+    plot.add_argument("--maximize", action="store_true", help="the Pareto front maximizes")
+    _add_all_runs_argument(plot, "draw the front and the lines through")
+    _add_overwrite_argument(plot)
+    plot.set_defaults(func=_sweep_plot, command="sweep plot")
+    return plot
+
+
 def main(argv=None) -> int:
     parser = _Parser(
         prog="hfic", description="Hybrid force-impedance control (Iskandar et al. 2023) "
         "in Drake: simulate scenarios of an LWR IV+ or a Panda polishing flat and curved "
         "surfaces.")
+    parser.add_argument("--version", action="version", version=_version())
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="simulate one scenario and summarize it")
     _add_scenario_arguments(run)
@@ -570,9 +783,24 @@ def main(argv=None) -> int:
                       help="record each variant and write DIR/<variant>.html pages")
     comp.add_argument("--strict", action="store_true",
                       help="exit 3 if any safety limit was exceeded (safety.on_limit: warn)")
+    comp.add_argument("--save-logs", action="store_true",
+                      help="also write each variant's log, OUT/<scenario>_<variant>_<hash>.npz "
+                      "(hfic plot redraws the figure and the pages from them)")
     _add_executor_arguments(comp)
     _add_overwrite_argument(comp)
     comp.set_defaults(func=_compare)
+    plot = commands.add_parser(
+        "plot", help="redraw the comparison figure (and --html the playback pages) from "
+        "saved logs, without simulating again")
+    plot.add_argument("logs", nargs="+", metavar="LOG",
+                      help=".npz logs of hfic run (or compare --save-logs)")
+    plot.add_argument("--labels", default="",
+                      help="comma-separated names of the logs (default: from the file names)")
+    plot.add_argument("--out", default="out", help="folder of the figure (default: out)")
+    plot.add_argument("--html", default=None,
+                      help="also write DIR/<label>.html, each log's playback page")
+    _add_overwrite_argument(plot)
+    plot.set_defaults(func=_plot)
     speed = commands.add_parser(
         "speed-limit", help="run the variants on a grid of speed scales: speed curves with "
         "the contact-loss and the actuator-limit onset of each")
@@ -591,11 +819,10 @@ def main(argv=None) -> int:
     _add_overwrite_argument(speed)
     speed.set_defaults(func=_speed_limit)
     sweep = commands.add_parser(
-        "sweep", help="run a sweep file's parameter grid on Dask (resumable), or plot its "
-        "table: hfic sweep plot DIR ...")
-    sweep.add_argument("paths", nargs="+", metavar="SWEEP_FILE | plot DIR",
-                       help="a sweep file (diagrams/sweeps/*.yaml), or 'plot' and a result "
-                       "folder")
+        "sweep", help="run a sweep file's parameter grid on Dask (resumable); its table's "
+        "figures: hfic sweep plot DIR (hfic sweep plot --help)")
+    sweep.add_argument("sweep_file", metavar="SWEEP_FILE",
+                       help="a sweep file, or a shipped sweep's name (hfic list)")
     sweep.add_argument("--out", default=None,
                        help="result folder (default: out/sweeps/<sweep file name>_<hash>, "
                        "the hash of its runs: the identical sweep resumes there)")
@@ -607,19 +834,9 @@ def main(argv=None) -> int:
                        help="require the folder's earlier runs (rerunning always skips them)")
     sweep.add_argument("--best", default="force_rms_error_N",
                        help="metric ranking the best point per variant")
-    sweep.add_argument("--valid-only", action="store_true",
-                       help="rank only runs with no contact-loss phase inside the robot's "
-                       "envelope")
-    sweep.add_argument("--maximize", action="store_true",
-                       help="higher --best is better (plot: the Pareto front maximizes)")
+    _add_all_runs_argument(sweep, "rank")
+    sweep.add_argument("--maximize", action="store_true", help="higher --best is better")
     _add_executor_arguments(sweep, in_process=False)
-    sweep.add_argument("--x", default=None, help="plot: parameter (dotted path) on the x axis")
-    sweep.add_argument("--y", default=None, help="plot: second parameter: a heatmap")
-    sweep.add_argument("--metric", default="force_rms_error_N",
-                       help="plot: the metric drawn against --x (and --y)")
-    sweep.add_argument("--pareto", nargs=2, default=None, metavar="METRIC",
-                       help="plot: scatter of two metrics with the Pareto front (lower is "
-                       "better, or higher with --maximize)")
     _add_overwrite_argument(sweep)
     sweep.set_defaults(func=_sweep)
     for name, text in [("robot", "the simulated robot as a driver on LCM (drake-franka-driver's "
@@ -640,13 +857,30 @@ def main(argv=None) -> int:
         "every field: docs/scenario-reference.md")
     schema.add_argument("--markdown", action="store_true",
                         help="the field reference (type, default, unit, range, meaning)")
+    schema.add_argument("--arm", default="lwr4plus", choices=list(_STARTING_ARMS),
+                        help="the arm of the starting file (default: lwr4plus)")
     schema.set_defaults(func=_schema)
+    check = commands.add_parser(
+        "check", help="every check a run makes before simulating (the path's reachability "
+        "included), for the scenario and each variant; exit 0 or the one-line error")
+    _add_scenario_arguments(check)
+    check.add_argument("--variant", default=None,
+                       help="check (and --print) this variant only")
+    check.add_argument("--print", action="store_true",
+                       help="write the effective scenario (file, --scenario-text, --duration, "
+                       "--variant) as YAML that loads back")
+    check.set_defaults(func=_check, out=None, json=None, overwrite=False)
+    listing = commands.add_parser("list", help="the shipped scenarios and sweeps, a line each "
+                                  "(run them by name from any folder)")
+    listing.set_defaults(func=_list)
     from .studies import command as studies  # (argparse only: the studies load on use)
 
     reproduce = commands.add_parser("reproduce", help=studies.HELP, description=studies.HELP)
     studies.add_arguments(reproduce)
     reproduce.set_defaults(func=studies.run)
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _sweep_plot_parser().parse_args(argv[2:]) if argv[:2] == ["sweep", "plot"] else \
+        parser.parse_args(argv)
     try:
         with interrupts.handled():
             try:

@@ -57,7 +57,7 @@ from ..systems.safety import add_safety_monitor
 from ..systems.sensors import ContactWrenchSensor, SampledSensor
 from ..systems.sources import DesiredForceSource, DesiredMotionSource
 from ..systems.torque_loop import JointDrive, make_torque_loop
-from ..systems.visualization import add_desired_visuals
+from ..systems.visualization import add_desired_visuals, contact_visualizer_params
 from .kernels import load_kernels
 from .plan import Plan, make_plan
 from .scene import PadGeometry, Scene, add_scene
@@ -424,7 +424,8 @@ def build_robot_half(scenario: sc.Scenario, builder: DiagramBuilder, scene: Scen
     force = add_force_sensing(builder, scenario, scene, sensing, actuation, plan.g0)
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
-        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat)
+        ContactVisualizer.AddToBuilder(builder, scene.plant, meshcat,
+                                       contact_visualizer_params())
     builder.ExportInput(command.get_input_port(), "actuation")
     for name, port in [("state", sensing.state), ("measured_state", sensing.measured_state),
                        (MEASURED_FORCE_PORT[uses_observer(scenario)], force),
