@@ -889,6 +889,9 @@ def main(argv=None) -> int:
         with interrupts.handled():
             try:
                 return args.func(args)
+            except BrokenPipeError:  # the reader of the output left (`hfic list | head`)
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # (exit's flush)
+                return 0
             except (UserError, ConnectionError) as e:  # ConnectionError: --scheduler
                 print(f"hfic: error: {e}", file=sys.stderr)
                 return EXIT_USER_ERROR

@@ -4,6 +4,8 @@ the note of the first compilation, and redrawing a figure from saved logs."""
 
 import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -186,3 +188,16 @@ def test_plot_redraws_the_figure_and_the_pages_from_saved_logs(elsewhere, capsys
     assert "nope.npz: no such log" in capsys.readouterr().err
     result = SimulationResult.load(logs[0])
     assert np.all(np.isfinite(result.q))
+
+
+def test_a_reader_that_leaves_ends_the_listing_quietly():
+    """`hfic list | head -1`: the reader closes the pipe before the listing is flushed; hfic
+    ends with exit 0 and no error line (it printed 'hfic: error: [Errno 32] Broken pipe',
+    exit 2)."""
+    process = subprocess.Popen([sys.executable, "-m", "hfic_drake.cli", "list"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process.stdout.close()  # before hfic writes: its writes then meet a closed pipe
+    stderr = process.stderr.read()
+    assert process.wait(timeout=120) == 0, stderr
+    assert "Broken pipe" not in stderr and "Traceback" not in stderr
+
