@@ -4,6 +4,7 @@ a cycle; every package says its one responsibility."""
 
 import ast
 import importlib
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -99,3 +100,14 @@ def test_the_check_sees_an_upward_import(tmp_path, monkeypatch):
     edges = _imports(modules)
     assert edges["hfic_drake.scenario.schema"] == {"hfic_drake.station.builder"}
     assert edges["hfic_drake.station.builder"] == {"hfic_drake.scenario.schema"}
+
+
+def test_every_package_is_installed():
+    """pyproject lists every subpackage: an editable install finds them anyway, a wheel
+    would ship without the unlisted ones."""
+    pyproject = tomllib.loads((ROOT.parent / "pyproject.toml").read_text())
+    listed = set(pyproject["tool"]["setuptools"]["packages"])
+    packages = {".".join(p.parent.relative_to(ROOT.parent).parts)
+                for p in ROOT.rglob("__init__.py")}
+    assert packages <= listed, sorted(packages - listed)
+
