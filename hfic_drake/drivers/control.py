@@ -37,9 +37,9 @@ from ..model.arm import NUM_JOINTS
 from ..scenario import schema as sc
 from ..station import interrupts
 from ..station.builder import MEASURED_FORCE_PORT, build_halves
-from .bus import DEFAULT_URL, open_bus
-from .robot import PeerLost, ProtocolFault, print_flushed, check_wire_scenario
-from .wire import SKIP, STOP, ControllerWire, check_status, protocol_of
+from .bus import DEFAULT_URL
+from .robot import PeerLost, ProtocolFault, open_wire, print_flushed
+from .wire import SKIP, STOP, ControllerWire, check_status
 
 _TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition
 _SLICE_MS = 5  # HandleSubscriptions' wait between checks of the timeout and of signals
@@ -126,11 +126,8 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
     """Runs the controller half against the bus until the duration or a fault (`code`);
     a signal ends it with its log (stats.stop says so; KeyboardInterrupt is not raised)."""
     log = log or print_flushed
-    check_wire_scenario(scenario)
-    protocol = protocol_of(scenario)
-    bus = open_bus(options.url, options.allow_network)
-    wire = ControllerWire(protocol, bus, options.status_channel or protocol.status_channel,
-                          options.command_channel or protocol.command_channel)
+    wire, where = open_wire(ControllerWire, scenario, options)
+    protocol = wire.protocol
     halves = build_halves(scenario)
     diagram = halves.controller
     _warm_up(halves, 1.0 / scenario.controller_rate)
@@ -149,10 +146,7 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
     max_step = protocol.max_torque_rate * T
     stats = ControlStats()
     rows = _Log(int(scenario.duration / T) + 2)
-    log(f"control: {protocol.driver} protocol on {options.url}, status "
-        f"{options.status_channel or protocol.status_channel}, command "
-        f"{options.command_channel or protocol.command_channel}"
-        f"{', lockstep' if options.lockstep else ''}; waiting for the robot ...")
+    log(f"control: {where}; waiting for the robot ...")
     first_utime = last_utime = u_start = None
     tick = -1
     previous = answered = None  # the last torque sent, and the utime it answered

@@ -129,6 +129,19 @@ def check_wire_scenario(scenario: sc.Scenario) -> None:
             "between processes use !MomentumObserver")
 
 
+def open_wire(wire_class, scenario: sc.Scenario, options) -> tuple:
+    """The scenario's wire (`RobotWire` or `ControllerWire`) on the bus of `options`, on its
+    channels (the protocol's by default), once the scenario is checked for it; and the line
+    that names the protocol, URL and channels for the start-up message."""
+    check_wire_scenario(scenario)
+    protocol = protocol_of(scenario)
+    status = options.status_channel or protocol.status_channel
+    command = options.command_channel or protocol.command_channel
+    wire = wire_class(protocol, open_bus(options.url, options.allow_network), status, command)
+    return wire, (f"{protocol.driver} protocol on {options.url}, status {status}, command "
+                  f"{command}{', lockstep' if options.lockstep else ''}")
+
+
 def robot_station(scenario: sc.Scenario) -> Station:
     """The robot half with its loggers and the desired motion and force (for the log only:
     what the controller is asked to do, a function of time), its command an input."""
@@ -236,11 +249,8 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
     raised (nothing simulated); after it, a lost controller, a reflex or a signal ends the
     run with its log (`lost`, `result.stop_kind`)."""
     log = log or print_flushed
-    check_wire_scenario(scenario)
-    protocol = protocol_of(scenario)
-    bus = open_bus(options.url, options.allow_network)
-    wire = RobotWire(protocol, bus, options.status_channel or protocol.status_channel,
-                     options.command_channel or protocol.command_channel)
+    wire, where = open_wire(RobotWire, scenario, options)
+    protocol = wire.protocol
     station = robot_station(scenario)
     diagram = station.diagram
     simulator = Simulator(diagram)
@@ -280,10 +290,7 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
             wire.send(*sent)
             stats.resent_statuses += 1
 
-    log(f"robot: {protocol.driver} protocol on {options.url}, status "
-        f"{options.status_channel or protocol.status_channel}, command "
-        f"{options.command_channel or protocol.command_channel}"
-        f"{', lockstep' if options.lockstep else ''}; waiting for the controller ...")
+    log(f"robot: {where}; waiting for the controller ...")
     start = time.perf_counter()
     with interrupts.deferred():
         # Held still until the first command.
