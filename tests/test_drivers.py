@@ -6,6 +6,7 @@ parallel tests cannot cross."""
 
 import json
 import math
+import os
 import shlex
 import subprocess
 import sys
@@ -38,8 +39,10 @@ def _netns_permitted() -> bool:
         return False
 
 
-needs_netns = pytest.mark.skipif(not _netns_permitted(), reason="unshare -rn (a private "
-                                 "network namespace) is not permitted on this machine")
+# (In CI, as for Chromium and the notebook runner, a missing namespace fails the tests.)
+needs_netns = pytest.mark.skipif(not os.environ.get("CI") and not _netns_permitted(),
+                                 reason="unshare -rn (a private network namespace) is not "
+                                 "permitted on this machine")
 
 
 def in_netns(script: str, route: bool = True, timeout: float = 400) -> subprocess.CompletedProcess:
