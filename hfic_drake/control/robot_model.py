@@ -14,7 +14,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ..model.arm import ArmDynamics, NUM_JOINTS, RobotTerms
 from ..model.surfaces import SurfaceGeometry
-from ..model.task_space import TaskSpace, compute_task_space
+from ..model.task_space import TaskSpace, compute_task_space_into
 from .callbacks import weak
 
 
@@ -44,6 +44,10 @@ class RobotModel(LeafSystem):
       Jdot at `estimated_state` (`ArmDynamics.evaluate`).
     - `task_space` (abstract `task_space.TaskSpace`): J_bar, its inverse and the terms of eq.
       (11), (14) on the constraint surface, from `robot_terms`.
+
+    Each context holds its own value of each port, allocated once and refilled in place at
+    every evaluation (no arrays allocated or boxed per tick; a cloned context deep-copies
+    them): a reader copies what it keeps past the next change of `estimated_state`.
     """
 
     def __init__(self, dynamics: ArmDynamics, surface: SurfaceGeometry, nullspace_joint: int,
@@ -60,10 +64,10 @@ class RobotModel(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * NUM_JOINTS)
         state = {self.input_port_ticket(self._state_port.get_index())}
         self._terms_port = self.DeclareAbstractOutputPort(
-            "robot_terms", lambda: abstract_model_value(RobotTerms), weak(self._calc_terms),
-            prerequisites_of_calc=state)
+            "robot_terms", lambda: AbstractValue.Make(RobotTerms.empty()),
+            weak(self._calc_terms), prerequisites_of_calc=state)
         self.DeclareAbstractOutputPort(
-            "task_space", lambda: abstract_model_value(TaskSpace),
+            "task_space", lambda: AbstractValue.Make(TaskSpace.empty()),
             weak(self._calc_task_space), prerequisites_of_calc=state)
 
     @property
@@ -72,18 +76,18 @@ class RobotModel(LeafSystem):
 
     def _calc_terms(self, context, output):
         x = self._state_port.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
         n = NUM_JOINTS
-        output.set_value(self._dynamics.evaluate(x[:n], x[n:]))
+        self._dynamics.evaluate_into(output.get_mutable_value(), x[:n], x[n:])
 
     def _calc_task_space(self, context, output):
         terms = self._terms_port.Eval(context)
-        ts = compute_task_space(terms, self._surface, self._nullspace_joint,
+        ts = output.get_mutable_value()
+        compute_task_space_into(ts, terms, self._surface, self._nullspace_joint,
                                 self._max_condition)
         if ts.condition > self._max_condition and self._stop_on_singularity:
             raise SingularityError(
                 f"{self.get_name()}: cond(J_bar) = {ts.condition:.3g} exceeds "
                 f"max_jbar_condition = {self._max_condition:.3g} at t = {context.get_time():.4f}"
                 f" s, q = {np.round(terms.q, 4)}")
-        output.set_value(ts)

@@ -96,6 +96,14 @@ class RobotTerms:
     J: np.ndarray  # (6, 7) TCP spatial-velocity Jacobian [J_omega; J_p], world frame
     Jdot: np.ndarray  # (6, 7) its time derivative along qdot
 
+    @classmethod
+    def empty(cls, n: int = NUM_JOINTS) -> "RobotTerms":
+        """Terms of an n-joint arm with their arrays allocated, unset: the per-context value
+        that `ArmDynamics.evaluate_into` fills at every tick (no allocation then)."""
+        return cls(q=np.empty(n), qdot=np.empty(n), M=np.empty((n, n)), Mdot=np.empty((n, n)),
+                   C=np.empty((n, n)), C_qdot=np.empty(n), g=np.empty(n), p=np.empty(3),
+                   R=np.empty((3, 3)), J=np.empty((6, n)), Jdot=np.empty((6, n)))
+
     @property
     def CT_qdot(self) -> np.ndarray:
         """C^T qdot = Mdot qdot - C qdot (the momentum observer's term)."""
@@ -137,8 +145,12 @@ class ArmDynamics:
 
     def evaluate(self, q, qdot) -> RobotTerms:
         """All terms at (q, qdot), Mdot and Jdot exact."""
-        q = np.array(q, dtype=float)
-        qdot = np.array(qdot, dtype=float)
-        M, Mdot, C, C_qdot, g, p, R, J, Jdot = self.pinocchio_terms.evaluate(q, qdot)
-        return RobotTerms(q=q, qdot=qdot, M=M, Mdot=Mdot, C=C, C_qdot=C_qdot, g=g, p=p, R=R,
-                          J=J, Jdot=Jdot)
+        terms = RobotTerms.empty(len(q))
+        self.evaluate_into(terms, q, qdot)
+        return terms
+
+    def evaluate_into(self, terms: RobotTerms, q, qdot) -> None:
+        """`evaluate` into the arrays of `terms` (e.g. from `RobotTerms.empty`)."""
+        terms.q[:] = q
+        terms.qdot[:] = qdot
+        self.pinocchio_terms.evaluate_into(terms, terms.q, terms.qdot)

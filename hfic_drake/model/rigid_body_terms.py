@@ -91,36 +91,41 @@ def pinocchio_model(plant: MultibodyPlant, context, frame_name: str) -> pin.Mode
 
 
 @kernel
-def drake_conventions(M_upper, C, g, J_pin, Jdot_pin, qdot):
-    """Pinocchio's results in the conventions of `arm.RobotTerms` (and copied out of its
-    Data): M from its upper triangle, Mdot = C + C^T, C qdot, and J, Jdot with the rows of
-    the twist [v; omega] reordered to Drake's [omega; v]."""
+def drake_conventions(M_upper, C_pin, g_pin, J_pin, Jdot_pin, qdot, M, Mdot, C, C_qdot, g, J,
+                      Jdot):
+    """Pinocchio's results in the conventions of `arm.RobotTerms`, written into its arrays
+    M, Mdot, C, C_qdot, g, J, Jdot (copied out of Pinocchio's Data): M from its upper
+    triangle, Mdot = C + C^T, C qdot, and J, Jdot with the rows of the twist [v; omega]
+    reordered to Drake's [omega; v]."""
     n = M_upper.shape[0]
-    M = M_upper.copy()
+    M[:] = M_upper
     for i in range(n):
         for j in range(i):
             M[i, j] = M_upper[j, i]
-    J, Jdot = np.empty_like(J_pin), np.empty_like(Jdot_pin)
     J[:3], J[3:] = J_pin[3:], J_pin[:3]
     Jdot[:3], Jdot[3:] = Jdot_pin[3:], Jdot_pin[:3]
-    return M, C + C.T, C.copy(), C @ qdot, g.copy(), J, Jdot
+    Mdot[:] = C_pin + C_pin.T
+    C[:] = C_pin
+    C_qdot[:] = C_pin @ qdot
+    g[:] = g_pin
 
 
 class RigidBodyTerms:
     """Per tick: M, C, g, the pose, J and Jdot of one frame at (q, qdot), Pinocchio's.
 
-    Holds one Pinocchio `Data` as scratch: `evaluate` copies every result out, so nothing
-    of a call survives into the next (an instance serves one thread at a time)."""
+    Holds one Pinocchio `Data` as scratch: `evaluate_into` copies every result out, so
+    nothing of a call survives into the next (an instance serves one thread at a time)."""
 
     def __init__(self, plant: MultibodyPlant, context, frame_name: str):
         self.model = pinocchio_model(plant, context, frame_name)
         self._data = self.model.createData()
         self._frame = self.model.getFrameId(frame_name)
 
-    def evaluate(self, q: np.ndarray, qdot: np.ndarray):
-        """(M, Mdot, C, C qdot, g, p, R, J, Jdot) at (q, qdot): J and Jdot map qdot to the
-        frame's spatial velocity [omega; v] at its origin in world axes (Drake's order) and
-        its time derivative."""
+    def evaluate_into(self, out, q: np.ndarray, qdot: np.ndarray) -> None:
+        """M, Mdot, C, C qdot, g, p, R, J, Jdot at (q, qdot) into the arrays of `out` (an
+        `arm.RobotTerms`, its fields of those names): J and Jdot map qdot to the frame's
+        spatial velocity [omega; v] at its origin in world axes (Drake's order) and its time
+        derivative."""
         model, data, frame = self.model, self._data, self._frame
         M_upper = pin.crba(model, data, q)
         C = pin.computeCoriolisMatrix(model, data, q, qdot)
@@ -129,5 +134,7 @@ class RigidBodyTerms:
         X = pin.updateFramePlacement(model, data, frame)
         J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         Jdot = pin.getFrameJacobianTimeVariation(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        M, Mdot, C, C_qdot, g, J, Jdot = drake_conventions(M_upper, C, g, J, Jdot, qdot)
-        return M, Mdot, C, C_qdot, g, X.translation.copy(), X.rotation.copy(), J, Jdot
+        drake_conventions(M_upper, C, g, J, Jdot, qdot, out.M, out.Mdot, out.C, out.C_qdot,
+                          out.g, out.J, out.Jdot)
+        out.p[:] = X.translation
+        out.R[:] = X.rotation

@@ -11,14 +11,15 @@ Coordinates, all rates in the surface frame S = [t1, t2, n] at the TCP:
 
 The arithmetic is compiled (numba `njit`, cached on disk: `task_space_terms` is eq. (9)-(11),
 (14)); `compute_task_space` applies it to `RobotTerms` (arm.py) and a `SurfaceGeometry`
-(surfaces.py) and packs the result into a `TaskSpace`.
+(surfaces.py) and packs the result into a `TaskSpace` (`compute_task_space_into`: into the
+arrays of one, as `RobotModel` does at every tick).
 """
 
 import dataclasses as dc
 
 import numpy as np
 
-from .arm import RobotTerms
+from .arm import NUM_JOINTS, RobotTerms
 from .compiled import kernel, warm_up
 from .surfaces import SurfaceGeometry
 
@@ -47,6 +48,20 @@ class TaskSpace:
     Lambda_Phi: float  # (J_Phi M^-1 J_Phi^T)^-1, eq. (14)
     JPhi_Minv: np.ndarray  # (7,) J_Phi M^-1, the factor of (14) and (19)
     velocity: np.ndarray  # (7,) J_bar qdot = (Phi_dot, x_dot, v)
+
+    @classmethod
+    def empty(cls) -> "TaskSpace":
+        """A task space with its arrays allocated, unset: the per-context value that
+        `compute_task_space_into` fills at every tick (no allocation then). M_inv is in
+        Fortran order, as np.linalg.inv returns it (the kernels reading it are compiled for
+        that layout)."""
+        n, m = NUM_JOINTS, NUM_TASK
+        return cls(S=np.empty((3, 3)), W=np.empty((m, m)), Wdot=np.empty((m, m)), phi=np.nan,
+                   J_bar=np.empty((n, n)), J_bar_dot=np.empty((n, n)),
+                   J_bar_inv=np.empty((n, n)), J_bar_inv_dot=np.empty((n, n)),
+                   condition=np.nan, M_inv=np.empty((n, n), order="F"),
+                   M_bar=np.empty((m, m)), Lambda_y=np.empty((m, m)), Lambda_Phi=np.nan,
+                   JPhi_Minv=np.empty(n), velocity=np.empty(n))
 
     @property
     def J_Phi(self) -> np.ndarray:
@@ -194,6 +209,20 @@ def task_space_terms(M, Mdot, J, Jdot, qdot, S, S_dot, nullspace_joint, max_cond
             Lambda_y, Lambda_Phi, JPhi_Minv, J_bar @ qdot)
 
 
+@kernel
+def task_space_terms_into(M, Mdot, J, Jdot, qdot, S, S_dot, nullspace_joint, max_condition,
+                          W, W_dot, J_bar, J_bar_dot, J_bar_inv, J_bar_inv_dot, M_inv, M_bar,
+                          Lambda_y, JPhi_Minv, velocity):
+    """`task_space_terms` with its arrays written into those given (a `TaskSpace`'s), so
+    that none is boxed into a Python object; returns (condition, Lambda_Phi)."""
+    terms = task_space_terms(M, Mdot, J, Jdot, qdot, S, S_dot, nullspace_joint,
+                             max_condition)
+    W[:], W_dot[:], J_bar[:], J_bar_dot[:] = terms[0], terms[1], terms[2], terms[3]
+    J_bar_inv[:], J_bar_inv_dot[:], M_inv[:] = terms[4], terms[5], terms[7]
+    M_bar[:], Lambda_y[:], JPhi_Minv[:], velocity[:] = terms[8], terms[9], terms[11], terms[12]
+    return terms[6], terms[10]
+
+
 def compute_task_space(terms: RobotTerms, surface: SurfaceGeometry, nullspace_joint: int,
                        max_condition: float = 1e4) -> TaskSpace:
     """Builds J_bar (9), A (10) and the terms of (11), (14) at the state of `terms`
@@ -201,16 +230,19 @@ def compute_task_space(terms: RobotTerms, surface: SurfaceGeometry, nullspace_jo
 
     `nullspace_joint` is the 0-based index of the joint q_v that parametrizes the self-motion.
     """
-    phi, S, S_dot = surface.local_frame(terms.p, terms.J[3:] @ terms.qdot)
-    (W, W_dot, J_bar, J_bar_dot, J_bar_inv, J_bar_inv_dot, condition, M_inv, M_bar, Lambda_y,
-     Lambda_Phi, JPhi_Minv, velocity) = task_space_terms(
-        terms.M, terms.Mdot, terms.J, terms.Jdot, terms.qdot, S, S_dot, nullspace_joint,
-        float(max_condition))
-    return TaskSpace(S=S, W=W, Wdot=W_dot, phi=phi, J_bar=J_bar,
-                     J_bar_dot=J_bar_dot, J_bar_inv=J_bar_inv, J_bar_inv_dot=J_bar_inv_dot,
-                     condition=condition, M_inv=M_inv, M_bar=M_bar,
-                     Lambda_y=Lambda_y, Lambda_Phi=Lambda_Phi, JPhi_Minv=JPhi_Minv,
-                     velocity=velocity)
+    ts = TaskSpace.empty()
+    compute_task_space_into(ts, terms, surface, nullspace_joint, max_condition)
+    return ts
+
+
+def compute_task_space_into(ts: TaskSpace, terms: RobotTerms, surface: SurfaceGeometry,
+                            nullspace_joint: int, max_condition: float = 1e4) -> None:
+    """`compute_task_space` into the arrays of `ts` (e.g. from `TaskSpace.empty`)."""
+    ts.phi, ts.S, S_dot = surface.local_frame(terms.p, terms.J[3:] @ terms.qdot)
+    ts.condition, ts.Lambda_Phi = task_space_terms_into(
+        terms.M, terms.Mdot, terms.J, terms.Jdot, terms.qdot, ts.S, S_dot, nullspace_joint,
+        float(max_condition), ts.W, ts.Wdot, ts.J_bar, ts.J_bar_dot, ts.J_bar_inv,
+        ts.J_bar_inv_dot, ts.M_inv, ts.M_bar, ts.Lambda_y, ts.JPhi_Minv, ts.velocity)
 
 
 def external_task_forces(ts: TaskSpace, tau_ext: np.ndarray) -> np.ndarray:
@@ -229,8 +261,10 @@ def task_forces_of_wrench(J_bar_inv, J, wrench):
 
 @warm_up
 def _load_kernels(sample) -> None:
-    # (compute_task_space, which made the sample, called task_space_terms.)
+    # (compute_task_space, which made the sample, called task_space_terms_into.)
     terms, ts = sample.terms, sample.ts
+    task_space_terms(terms.M, terms.Mdot, terms.J, terms.Jdot, terms.qdot, ts.S,
+                     np.zeros((3, 3)), sample.nullspace_joint, 1e4)
     task_forces_of_wrench(ts.J_bar_inv, terms.J, np.array([0.0] * 5 + [10.0]))
     coriolis_x_product(ts.J_bar_inv, ts.J_bar_inv_dot, terms.M, np.ones(5),
                        np.ones(len(sample.q)))
