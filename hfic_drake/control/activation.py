@@ -40,9 +40,10 @@ def activation_value(alpha0: float, target: float, t_start: float, t: float,
     return alpha0 + (target - alpha0) * min_jerk((t - t_start) / blend_time)
 
 
-def activation_step(state: np.ndarray, force: float, t: float, period: float,
+def activation_step(state, force: float, t: float, period: float,
                     s: ActivationSettings) -> np.ndarray:
-    """One tick of the switching logic; returns the next state (see the layout above)."""
+    """One tick of the switching logic on `state` (an array or a list of its floats); returns
+    the next state (see the layout above)."""
     alpha0, target, t_start, t_condition, _ = state
     alpha = activation_value(alpha0, target, t_start, t, s.blend_time)
     switching = (force > s.threshold) if target == 0.0 else (force < s.loss_threshold)
@@ -113,12 +114,14 @@ class ActivationBlender(LeafSystem):
         return context.get_discrete_state(self._state).get_value()[_ALPHA]
 
     def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._state).get_value()
-        force = float(self._force.Eval(context)[0])
+        # (As Python floats: the same doubles, with cheaper scalar arithmetic than numpy's.)
+        state = context.get_discrete_state(self._state).get_value().tolist()
+        force = self._force.Eval(context).item(0)
         state = activation_step(state, force, context.get_time(), self._period, self._settings)
         discrete_state.set_value(self._state, state)
-        discrete_state.set_value(self._alpha_index, [state[_ALPHA]])
-        discrete_state.set_value(self._enabled_index, [impedance_enabled(state)])
+        discrete_state.get_mutable_vector(self._alpha_index).SetAtIndex(0, state[_ALPHA])
+        discrete_state.get_mutable_vector(self._enabled_index).SetAtIndex(
+            0, impedance_enabled(state))
 
     def _calc_actuation(self, context, output):
         alpha = self._alpha(context)

@@ -37,6 +37,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..model.arm import NUM_JOINTS, RobotTerms
+from ..model.compiled import all_finite
 from ..model.motion import DesiredMotion
 from ..model.task_space import TaskSpace, task_forces_of_wrench
 from ..scenario import schema as sc
@@ -146,7 +147,7 @@ class TaskSpaceController(LeafSystem):
         F_des = self._force_port.Eval(context)[0]
         F_ext = self._external_force_port.Eval(context)  # (cached: the PI loop reads it too)
         tau, F_ctrl = self._control(context, discrete_state, terms, ts, desired, F_des, F_ext)
-        if not np.isfinite(tau).all():
+        if not all_finite(tau):
             raise FloatingPointError(
                 f"{self.get_name()}: non-finite torque at t = {context.get_time():.4f} s "
                 f"(cond(J_bar) = {ts.condition:.3g}): {tau}")

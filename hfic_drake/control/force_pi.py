@@ -61,7 +61,7 @@ class ForcePIController(LeafSystem):
             context.get_discrete_state(self._integral_index).get_value()[0], F_meas - F_des,
             self._period, self._activation.Eval(context)[0], F_meas,
             self._contact_threshold, self._ki, self._integral_limit)
-        discrete_state.set_value(self._integral_index, [integral])
+        discrete_state.get_mutable_vector(self._integral_index).SetAtIndex(0, integral)
 
     def _calc_feedback(self, context, output):
         F_meas, F_des = self._forces(context)

@@ -13,6 +13,7 @@ The LeafSystems in controllers.py and force_pi.py only read ports and call these
 """
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 
@@ -287,7 +288,7 @@ def force_pi(F_meas: float, F_des: float, integral: float, kp: float, ki: float)
 
 # --- Whole controllers on one tick. ------------------------------------------------------------
 
-@dc.dataclass
+@dc.dataclass(frozen=True)
 class ImpedanceSettings:
     K_x: np.ndarray  # (5, 5)
     damping_ratio: float
@@ -297,7 +298,12 @@ class ImpedanceSettings:
     nullspace_damping: float
 
     def nullspace(self) -> np.ndarray:
-        """(joint index, q_v_des, stiffness, damping): the laws' `nullspace` argument."""
+        """(joint index, q_v_des, stiffness, damping): the laws' `nullspace` argument (built
+        once, the settings being frozen; not to be written)."""
+        return self._nullspace
+
+    @functools.cached_property
+    def _nullspace(self) -> np.ndarray:
         return np.array([self.nullspace_joint, self.q_v_des, self.nullspace_stiffness,
                          self.nullspace_damping], dtype=float)
 
@@ -314,7 +320,7 @@ def hybrid_torque(terms: RobotTerms, ts: TaskSpace, desired: DesiredMotion, F_de
     `desired` may be given as `DesiredMotion.to_vector()`."""
     desired = _desired_vector(desired)
     errors = task_error_terms(terms.p, terms.R, ts.W, ts.Wdot, ts.velocity, desired)
-    C_w = terms.C @ coriolis_direction(ts.J_bar_inv, errors[2][1:].copy())
+    C_w = terms.C @ coriolis_direction(ts.J_bar_inv, errors[2][1:])  # (a contiguous view)
     return hybrid_law(terms.g, terms.q, terms.qdot, terms.M, terms.C_qdot, ts.J_bar,
                       ts.J_bar_dot, ts.J_bar_inv, ts.J_bar_inv_dot, ts.M_bar, ts.JPhi_Minv,
                       ts.Lambda_Phi, ts.velocity, errors, C_w, float(F_des),

@@ -13,6 +13,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from ..model.arm import ArmDynamics, NUM_JOINTS, RobotTerms
+from ..model.compiled import all_finite
 from ..model.surfaces import SurfaceGeometry
 from ..model.task_space import TaskSpace, compute_task_space_into
 from .callbacks import weak
@@ -76,7 +77,7 @@ class RobotModel(LeafSystem):
 
     def _calc_terms(self, context, output):
         x = self._state_port.Eval(context)
-        if not np.isfinite(x).all():
+        if not all_finite(x):
             raise FloatingPointError(f"{self.get_name()}: estimated_state is not finite: {x}")
         n = NUM_JOINTS
         self._dynamics.evaluate_into(output.get_mutable_value(), x[:n], x[n:])

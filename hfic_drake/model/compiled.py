@@ -12,6 +12,7 @@ adds its warm-up next to them.
 
 import dataclasses as dc
 
+import numpy as np
 from numba import njit
 
 KERNELS: dict = {}  # "module.name" -> the compiled dispatcher
@@ -44,6 +45,18 @@ class WarmUpSample:
     qdot: object  # (n,)
     terms: object  # arm.RobotTerms at (q, qdot)
     ts: object  # task_space.TaskSpace at (q, qdot) on `surface`
+
+
+@kernel
+def all_finite(x) -> bool:
+    """Whether every entry of x is finite: the systems' per-tick check of what they read or
+    computed, in one call (numpy's isfinite().all() is two, and a temporary)."""
+    return bool(np.isfinite(x).all())
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    all_finite(sample.q)
 
 
 def warm_up_all(sample: WarmUpSample) -> None:

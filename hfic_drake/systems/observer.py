@@ -54,7 +54,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ..control.robot_model import abstract_model_value
 from ..model.arm import NUM_JOINTS, RobotTerms
-from ..model.compiled import kernel, warm_up
+from ..model.compiled import all_finite, kernel, warm_up
 
 
 @kernel
@@ -212,7 +212,7 @@ class MomentumObserverSystem(LeafSystem):
         self._pole = filter_pole(gain, self._period)
         self._include_coriolis = include_coriolis
         torque_over_step(np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), torque_sampling)
-        self._torque_sampling = torque_sampling
+        self._zoh = torque_sampling == "zoh"
         self._wrench_damping = wrench_damping
         n = NUM_JOINTS
         self._rotor_inertia = (np.zeros(n) if rotor_inertia is None
@@ -245,9 +245,9 @@ class MomentumObserverSystem(LeafSystem):
             terms.M, terms.qdot, terms.Mdot, terms.C_qdot, terms.g, terms.J,
             self._rotor_inertia, self._torque_port.Eval(context), memory,
             context.get_discrete_state(self._r_index).get_value(), self._pole, self._period,
-            self._include_coriolis, self._torque_sampling == "zoh", self._wrench_damping)
+            self._include_coriolis, self._zoh, self._wrench_damping)
         if estimated:
-            if not np.all(np.isfinite(r)):
+            if not all_finite(r):
                 raise FloatingPointError(
                     f"{self.get_name()}: non-finite estimate at t = {context.get_time():.4f}")
             discrete_state.set_value(self._r_index, r)
