@@ -17,7 +17,7 @@ issue 11 (full diagram within 1.5x / 2x of the C++ anchor, a 150 us controller t
    the Drake calls the shared model needed with Drake alone (five mass matrices and
    Jacobians for M, Mdot, J, Jdot by finite differences; bias, gravity, pose: the reference
    of issue 17's ratios), the Pinocchio calls that give the same terms now
-   (`rigid_body_terms.RigidBodyTerms.evaluate`, Jdot and Mdot = C + C^T exact), the numpy
+   (`rigid_body_terms.RigidBodyTerms.evaluate_into`, Jdot and Mdot = C + C^T exact), the numpy
    linear-algebra calls of the task space and the hybrid law (inv, SVD, two eigh), and one
    trivial Python discrete update (its input set anew each time, so the update is not a
    cache hit; the FixValue alone subtracted); medians of perf_counter.
@@ -35,7 +35,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, LeafSystem
 
 from bench_sim import SCENARIOS, anchor_diagram, cpu_per_second
-from hfic_drake.model.arm import NUM_JOINTS
+from hfic_drake.model.arm import NUM_JOINTS, RobotTerms
 from hfic_drake.runs.compare import variant_scenario
 from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.scenario.schema import FlexibleJoint, torque_loop_of
@@ -163,7 +163,8 @@ def tick_floor(station, state):
         trivial.EvalUniquePeriodicDiscreteUpdate(trivial_context)
 
     fix_only = median_us(lambda: port.FixValue(trivial_context, state))
-    pinocchio = median_us(lambda: dynamics.pinocchio_terms.evaluate(q, qdot))
+    terms = RobotTerms.empty()
+    pinocchio = median_us(lambda: dynamics.pinocchio_terms.evaluate_into(terms, q, qdot))
     return (median_us(model_calls), pinocchio, median_us(linalg_calls),
             median_us(update) - fix_only)
 

@@ -105,7 +105,8 @@ def test_exp3_torque_equals_the_per_system_evaluation(monkeypatch):
     def recording(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         tau, F_ctrl = control(self, context, discrete_state, terms, ts, desired, F_des, F_ext)
         # (A copy: the port's value is refilled in place at the next tick.)
-        records.append((copy.deepcopy(terms), desired, F_des, self._wrench_port.Eval(context).copy(),
+        records.append((copy.deepcopy(terms), desired, F_des,
+                        self._wrench_port.Eval(context).copy(),
                         float(self._feedback_port.Eval(context)[0]), tau.copy()))
         return tau, F_ctrl
 
