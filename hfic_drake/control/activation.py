@@ -16,6 +16,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..model.compiled import kernel, warm_up
 from ..model.motion import min_jerk
 from .callbacks import weak
 
@@ -57,6 +58,12 @@ def activation_step(state, force: float, t: float, period: float,
 def impedance_enabled(state: np.ndarray) -> float:
     """0 once the hand-over is complete (alpha = 1 with no transition under way), else 1."""
     return 0.0 if state[_ALPHA] == 1.0 and state[_TARGET] == 1.0 else 1.0
+
+
+@kernel
+def blended_torque(alpha: float, tau_impedance, tau_force, out) -> None:
+    """out = (1 - alpha) tau_impedance + alpha tau_force."""
+    out[:] = (1.0 - alpha) * tau_impedance + alpha * tau_force
 
 
 class ActivationBlender(LeafSystem):
@@ -124,7 +131,10 @@ class ActivationBlender(LeafSystem):
             0, impedance_enabled(state))
 
     def _calc_actuation(self, context, output):
-        alpha = self._alpha(context)
-        output.SetFromVector((1.0 - alpha) * self._impedance.Eval(context)
-                             + alpha * self._force_control.Eval(context))
+        blended_torque(self._alpha(context), self._impedance.Eval(context),
+                       self._force_control.Eval(context), output.get_mutable_value())
 
+
+@warm_up
+def _load_kernels(sample) -> None:
+    blended_torque(0.5, sample.terms.g, sample.terms.g, np.empty(len(sample.q)))

@@ -20,7 +20,7 @@ import numpy as np
 
 # The modules of kernels, imported so that their kernels and warm-ups are registered (the
 # systems import them anyway).
-from ..control import laws  # noqa: F401
+from ..control import activation, laws  # noqa: F401
 from ..model import motion, rigid_body_terms, surfaces, task_space  # noqa: F401
 from ..model.arm import ArmDynamics
 from ..model.compiled import KERNELS, WarmUpSample, warm_up_all
