@@ -107,7 +107,6 @@ class TaskSpaceController(LeafSystem):
 
         self._tau_index = self.DeclareDiscreteState(n)
         self._diag_index = self.DeclareDiscreteState(len(DIAGNOSTICS))
-        self._diagnostics = np.empty(len(DIAGNOSTICS))  # (copied into the state each tick)
         # The first torque is computed at initialization from the initial state (so the
         # plant never steps with an unset command), then every period from t = 0 on the
         # time grid k T of the plant, the observer, the blender and the loggers. (An offset
@@ -151,12 +150,10 @@ class TaskSpaceController(LeafSystem):
             raise FloatingPointError(
                 f"{self.get_name()}: non-finite torque at t = {context.get_time():.4f} s "
                 f"(cond(J_bar) = {ts.condition:.3g}): {tau}")
-        predicted = law.predicted_force(ts.J_bar, ts.J_bar_dot, ts.JPhi_Minv, ts.Lambda_Phi,
-                                        terms.qdot, terms.g, terms.C_qdot, tau, F_ext)
         discrete_state.set_value(self._tau_index, tau)
-        diagnostics = self._diagnostics
-        diagnostics[:] = ts.condition, F_ctrl[0], predicted, ts.phi
-        discrete_state.set_value(self._diag_index, diagnostics)
+        law.tick_diagnostics(ts.J_bar, ts.J_bar_dot, ts.JPhi_Minv, ts.Lambda_Phi, terms.qdot,
+                             terms.g, terms.C_qdot, tau, F_ext, ts.condition, F_ctrl[0], ts.phi,
+                             discrete_state.get_mutable_value(self._diag_index))
 
     def _control(self, context, discrete_state, terms, ts, desired, F_des, F_ext):
         raise NotImplementedError

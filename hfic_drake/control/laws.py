@@ -185,6 +185,19 @@ def predicted_force(J_bar, J_bar_dot, JPhi_Minv, Lambda_Phi, qdot, g, C_qdot, ta
     return Lambda_Phi * (JPhi_Minv @ (tau - g - C_qdot - free) + J_bar_dot[I_PHI] @ qdot)
 
 
+@kernel
+def tick_diagnostics(J_bar, J_bar_dot, JPhi_Minv, Lambda_Phi, qdot, g, C_qdot, tau, F_ext,
+                     condition, F_Phi_ctrl, phi, out):
+    """A controller tick's diagnostics written into out (`controllers.DIAGNOSTICS`):
+    cond(J_bar), F_Phi^ctrl, the constraint force (14) predicted for tau
+    (`predicted_force`), phi(p_TCP)."""
+    out[0] = condition
+    out[1] = F_Phi_ctrl
+    out[2] = predicted_force(J_bar, J_bar_dot, JPhi_Minv, Lambda_Phi, qdot, g, C_qdot, tau,
+                             F_ext)
+    out[3] = phi
+
+
 def predicted_constraint_force(terms: RobotTerms, ts: TaskSpace, tau: np.ndarray,
                                F_ext: np.ndarray) -> float:
     """Eq. (14): the constraint force F_Phi^ext of a rigid contact under the torque tau, with
@@ -359,6 +372,8 @@ def _load_kernels(sample) -> None:
     tau, _ = hybrid_torque(terms, ts, desired, 10.0, F_ext, 0.0, s)
     impedance_torque(terms, ts, desired, 0.0, 5.0, s, 0.0)
     predicted_constraint_force(terms, ts, tau, F_ext)
+    tick_diagnostics(ts.J_bar, ts.J_bar_dot, ts.JPhi_Minv, ts.Lambda_Phi, terms.qdot, terms.g,
+                     terms.C_qdot, tau, F_ext, ts.condition, tau[0], ts.phi, np.empty(4))
     hybrid_constraint_force(terms, ts, 10.0, np.zeros(5), 0.0, F_ext)
     conventional_loop_step(np.zeros(2), 3.0, 10.0, 1.0, 1e-3, 0.2,
                            np.array([0.5, 0.01, 20.0, 1.0, 5.0]))
