@@ -11,7 +11,10 @@ import sys
 # Runs in a fresh interpreter: every module of the package imported, the compiled kernels
 # found in them and not registered, a short Sim. 1 run (its builder loads the kernels),
 # then, per registered kernel, its signatures after the build and after the run, and the
-# cache's hits and misses (numba's dispatcher statistics).
+# cache's hits and misses (numba's dispatcher statistics); then short runs of what Sim. 1
+# lacks (the momentum observer, the approach and its blending, the conventional loop,
+# whose kernels read discrete states: read-only arrays, a type of their own), each
+# listing the kernels it compiled after its build.
 EXERCISE = r"""
 import importlib, json, pkgutil
 from numba.core.registry import CPUDispatcher
@@ -29,8 +32,18 @@ found = {f"{m.__name__}.{name}" for m in modules for name, k in vars(m).items()
 station = build_diagram(load_scenario(diagrams_dir() / "sim1_circle_flat.yaml"))
 built = {name: len(k.signatures) for name, k in KERNELS.items()}
 Simulator(station.diagram).AdvanceTo(0.2)
-print(json.dumps({"unregistered": sorted(found - set(KERNELS)), "kernels": {
-    name: dict(built=built[name], ran=len(k.signatures), hits=sum(k.stats.cache_hits.values()),
+ran = {name: len(k.signatures) for name, k in KERNELS.items()}
+late_elsewhere = {}
+for file, text in [("exp1_figure_eight_flat.yaml", ""),
+                   ("exp1_figure_eight_flat.yaml", "controller: !Conventional {}")]:
+    other = build_diagram(load_scenario(diagrams_dir() / file, text))
+    before = {name: len(k.signatures) for name, k in KERNELS.items()}
+    Simulator(other.diagram).AdvanceTo(0.05)
+    late_elsewhere.update({f"{file} {text}": [n for n, k in KERNELS.items()
+                                              if len(k.signatures) != before[n]]})
+print(json.dumps({"unregistered": sorted(found - set(KERNELS)),
+                  "late_elsewhere": late_elsewhere, "kernels": {
+    name: dict(built=built[name], ran=ran[name], hits=sum(k.stats.cache_hits.values()),
                misses=sum(k.stats.cache_misses.values())) for name, k in KERNELS.items()}}))
 """
 
@@ -50,6 +63,8 @@ def test_every_kernel_is_loaded_before_the_run_and_a_second_interpreter_reuses_i
     unloaded = [name for name, s in first.items() if s["built"] == 0]
     assert not unloaded, f"kernels that no registered warm-up calls: {unloaded}"
     late = {name: s for name, s in first.items() if s["ran"] != s["built"]}
+    assert not late, f"kernels compiled during the run, after load_kernels: {late}"
+    late = {run: names for run, names in exercise["late_elsewhere"].items() if names}
     assert not late, f"kernels compiled during the run, after load_kernels: {late}"
     second = run_exercise()["kernels"]
     assert second.keys() == first.keys()

@@ -18,7 +18,7 @@ import functools
 import numpy as np
 
 from ..model.arm import RobotTerms
-from ..model.compiled import kernel, warm_up
+from ..model.compiled import kernel, read_only, warm_up
 from ..model.motion import DesiredMotion, orientation_error
 from ..model.task_space import (I_PHI, I_V, NUM_TASK, TaskSpace, coriolis_direction,
                                 coriolis_x_product, task_forces_of_wrench)
@@ -375,7 +375,7 @@ def _load_kernels(sample) -> None:
     tick_diagnostics(ts.J_bar, ts.J_bar_dot, ts.JPhi_Minv, ts.Lambda_Phi, terms.qdot, terms.g,
                      terms.C_qdot, tau, F_ext, ts.condition, tau[0], ts.phi, np.empty(4))
     hybrid_constraint_force(terms, ts, 10.0, np.zeros(5), 0.0, F_ext)
-    conventional_loop_step(np.zeros(2), 3.0, 10.0, 1.0, 1e-3, 0.2,
+    conventional_loop_step(read_only(np.zeros(2)), 3.0, 10.0, 1.0, 1e-3, 0.2,  # (its state)
                            np.array([0.5, 0.01, 20.0, 1.0, 5.0]))
     advance_integral(0.0, 1.0, 1e-3, 1.0, 5.0, 1.0, 20.0, 5.0)
     force_pi(3.0, 10.0, 0.1, 0.5, 20.0)

@@ -54,9 +54,18 @@ def all_finite(x) -> bool:
     return bool(np.isfinite(x).all())
 
 
+def read_only(x: np.ndarray) -> np.ndarray:
+    """A read-only copy of x: what a kernel gets from a connected input port or a discrete
+    state's get_value(), a type of its own to numba (the warm-ups call with both)."""
+    x = np.array(x)
+    x.flags.writeable = False
+    return x
+
+
 @warm_up
 def _load_kernels(sample) -> None:
-    all_finite(sample.q)
+    all_finite(sample.q)  # (a computed torque, an estimate)
+    all_finite(read_only(sample.q))  # (the estimated state)
 
 
 def warm_up_all(sample: WarmUpSample) -> None:

@@ -54,7 +54,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ..control.robot_model import abstract_model_value
 from ..model.arm import NUM_JOINTS, RobotTerms
-from ..model.compiled import all_finite, kernel, warm_up
+from ..model.compiled import all_finite, kernel, read_only, warm_up
 
 
 @kernel
@@ -260,7 +260,8 @@ def _load_kernels(sample) -> None:
     terms, qdot = sample.terms, sample.qdot
     n = len(qdot)
     observer_update(terms.M, qdot, terms.Mdot, terms.C_qdot, terms.g, terms.J, np.zeros(n),
-                    terms.g.copy(), np.r_[np.zeros(3 * n), 1.0], np.zeros(n),
+                    terms.g.copy(), read_only(np.r_[np.zeros(3 * n), 1.0]),
+                    read_only(np.zeros(n)),  # (memory and r: its discrete state)
                     np.full(n, 0.9), 1e-3, True, True, 1e-3)
     # The kernels observer_update calls, once from Python too (the tests call them so).
     generalized_momentum(terms.M, qdot)
