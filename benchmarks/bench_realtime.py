@@ -1,7 +1,13 @@
 """`hfic robot` and `hfic control` in real time against their lockstep run: 20 s of Exp. 1
-(hybrid) on each arm, both processes in a private network namespace (unshare -rn).
+(hybrid) on each arm, both processes in a private network namespace.
 
     python benchmarks/bench_realtime.py [--duration 20] [--arms lwr,panda] [--out DIR]
+                                        [--plain]
+
+The two processes run as a real setup would run them (docs/hardware.md): the robot on CPU 0,
+the controller on CPU 1 at SCHED_FIFO priority 80 with its memory locked (`--cpu`,
+`--rt-priority`; the namespace is then `unshare -n`, which needs root, as the priority does).
+`--plain` runs both on the normal scheduler wherever the kernel puts them (`unshare -rn`).
 
 Prints per arm: the controller's latency (status received -> command published) p50 / p99 /
 p99.9 / max and its ticks over 1 ms; the robot's late commands (not in within its deadline,
@@ -14,6 +20,7 @@ Run it on a free machine: the figures are wall-clock ones.
 
 import argparse
 import json
+import os
 import shlex
 import subprocess
 import sys
@@ -25,23 +32,27 @@ from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.station.results import SimulationResult
 
 SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
+REALTIME = {"robot": "--cpu 0", "control": "--cpu 1 --rt-priority 80"}
 FILES = {"lwr": "exp1_figure_eight_flat.yaml", "panda": "panda/exp1_figure_eight_flat.yaml"}
 HFIC = f"{shlex.quote(sys.executable)} -m hfic_drake.cli"
 
 
-def pair(scenario: Path, duration: float, out: Path, flags: str) -> dict:
+def pair(scenario: Path, duration: float, out: Path, flags: str, plain: bool) -> dict:
     """Both processes in a namespace; their JSON summaries and the robot's log."""
+    robot_flags, control_flags = ("", "") if plain else (REALTIME["robot"],
+                                                         REALTIME["control"])
     out.mkdir(parents=True, exist_ok=True)
     common = (f"{shlex.quote(str(scenario))} --scenario-text "
               f"'controller: !HybridForceImpedance {{}}' --duration {duration} --out {out} "
               f"--overwrite {flags}")
     # (The controller's timeout is long: a robot that falls behind the wall clock is a
     # figure to report, not a lost robot.)
-    script = (f"{SETUP} || exit 97; {HFIC} robot {common} --json {out}/robot.json > "
-              f"{out}/robot.log 2>&1 & R=$!; {HFIC} control {common} --timeout 30 --json "
-              f"{out}/control.json > {out}/control.log 2>&1; C=$?; wait $R; echo $C $?")
-    run = subprocess.run(["unshare", "-rn", "bash", "-c", script], capture_output=True,
-                         text=True)
+    script = (f"{SETUP} || exit 97; {HFIC} robot {common} {robot_flags} --json "
+              f"{out}/robot.json > {out}/robot.log 2>&1 & R=$!; {HFIC} control {common} "
+              f"{control_flags} --timeout 30 --json {out}/control.json > {out}/control.log "
+              "2>&1; C=$?; wait $R; echo $C $?")
+    run = subprocess.run(["unshare", "-rn" if plain else "-n", "bash", "-c", script],
+                         capture_output=True, text=True)
     codes = run.stdout.split()
     if codes != ["0", "0"]:
         print(f"{scenario.name} {flags or 'real time'}: exit codes (control, robot) {codes}; "
@@ -56,12 +67,18 @@ def main():
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--arms", default="lwr,panda")
     parser.add_argument("--out", default=None, help="keep the runs here (default: a temp dir)")
+    parser.add_argument("--plain", action="store_true",
+                        help="no CPUs, no priority: the normal scheduler (unshare -rn)")
     args = parser.parse_args()
+    if not args.plain and os.geteuid() != 0:
+        parser.error("the real-time setup needs root (SCHED_FIFO, unshare -n); or --plain")
     root = Path(args.out or tempfile.mkdtemp(prefix="bench_realtime_"))
+    print("setup: " + ("the normal scheduler, no CPU pinning" if args.plain else
+                       f"robot {REALTIME['robot']}; controller {REALTIME['control']}"))
     for arm in args.arms.split(","):
         scenario = diagrams_dir() / FILES[arm]
-        real = pair(scenario, args.duration, root / arm / "realtime", "")
-        lock = pair(scenario, args.duration, root / arm / "lockstep", "--lockstep")
+        real = pair(scenario, args.duration, root / arm / "realtime", "", args.plain)
+        lock = pair(scenario, args.duration, root / arm / "lockstep", "--lockstep", args.plain)
         lat, driver = real["control"]["latency"], real["robot"]["driver"]
         ticks = lat["ticks"]
         rms = {k: force_errors(r["log"])["force_rms_error_N"]

@@ -674,7 +674,7 @@ def _driver_process(args) -> int:
     """`hfic robot` and `hfic control` (drivers.commands)."""
     from .drivers import commands
 
-    commands.check_bus(args)
+    commands.check_options(args)
     scenario = _load(args)
     label = f"{args.command}_{_controller_label(scenario)}"
     log_path = _log_path(args, dump_scenario(scenario), label)

@@ -45,9 +45,13 @@ needs_netns = pytest.mark.skipif(not os.environ.get("CI") and not _netns_permitt
                                  "permitted on this machine")
 
 
-def in_netns(script: str, route: bool = True, timeout: float = 400) -> subprocess.CompletedProcess:
+def in_netns(script: str, route: bool = True, timeout: float = 400,
+             user: bool = True) -> subprocess.CompletedProcess:
+    """`script` in a private network namespace; in a user namespace of its own too unless
+    `user` is False (then it needs root, and keeps root's right to real-time priorities)."""
     setup = NETNS_SETUP if route else "ip link set lo up"
-    return subprocess.run(["unshare", "-rn", "bash", "-c", f"{setup} || exit 97; {script}"],
+    return subprocess.run(["unshare", "-rn" if user else "-n", "bash", "-c",
+                           f"{setup} || exit 97; {script}"],
                           capture_output=True, text=True, timeout=timeout,
                           cwd=Path(__file__).parents[1])
 
@@ -63,11 +67,12 @@ def _process(role: str, scenario: Path, text: str, duration: float, out: Path, f
 
 
 def _pair(scenario, text, duration, out, robot_flags="", control_flags="",
-          between="wait $C"):
+          between="wait $C", user=True):
     """Both processes; `between` runs while they do (default: wait for the controller)."""
     return in_netns(f"{_process('robot', scenario, text, duration, out, robot_flags)} & R=$!; "
                     f"{_process('control', scenario, text, duration, out, control_flags)} & "
-                    f"C=$!; {between}; wait $C; echo control=$?; wait $R; echo robot=$?")
+                    f"C=$!; {between}; wait $C; echo control=$?; wait $R; echo robot=$?",
+                    user=user)
 
 
 def _wait_running(out: Path) -> str:
@@ -167,6 +172,52 @@ def test_the_bus_url_is_checked():
         parse_url("udpm://10.0.0.1:20185?ttl=0")
 
 
+class _CountingTrajectory:
+    def __init__(self, trajectory):
+        self.trajectory, self.calls = trajectory, 0
+
+    def motion(self, t):
+        self.calls += 1
+        return self.trajectory.motion(t)
+
+
+def test_the_desired_motion_prepared_ahead_is_the_ticks_value():
+    """`hfic control` computes the next tick's desired motion while it waits for the status
+    (sources.prepare): an evaluation at that time reads exactly those values without
+    computing them; at any other time it computes."""
+    from hfic_drake.station.builder import build_halves
+
+    halves = build_halves(load_scenario(diagrams_dir() / "exp1_figure_eight_flat.yaml"))
+    source = halves.controller.GetSubsystemByName("desired_motion_source")
+    counting = _CountingTrajectory(halves.plan.trajectory)
+    vars(source)["_trajectory"] = counting
+    context = source.CreateDefaultContext()
+    port = source.get_output_port()
+    t = 2.345
+    expected = halves.plan.trajectory.motion(t).to_vector()
+    source.prepare(t)
+    assert counting.calls == 1
+    context.SetTime(t)
+    assert np.array_equal(port.Eval(context), expected) and counting.calls == 1
+    context.SetTime(t + 0.001)
+    assert np.array_equal(port.Eval(context),
+                          halves.plan.trajectory.motion(t + 0.001).to_vector())
+    assert counting.calls == 2
+
+
+@pytest.mark.parametrize("flags, message", [
+    ("--cpu 99", "--cpu 99: this process may run on CPUs"),
+    ("--rt-priority 0", "--rt-priority 0: SCHED_FIFO's priorities are 1 to 99")])
+def test_real_time_options_are_checked_before_anything_runs(tmp_path, capsys, flags, message):
+    from hfic_drake.cli import main
+
+    code = main(["control", str(diagrams_dir() / "exp1_figure_eight_flat.yaml"), "--out",
+                 str(tmp_path), *flags.split()])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err
+    assert not list(tmp_path.iterdir())
+
+
 # --- Two processes. -------------------------------------------------------------------------
 
 def _equal_to_hfic_run(scenario: Path, text: str, duration: float, log: Path):
@@ -199,6 +250,40 @@ def test_lockstep_reproduces_hfic_run(tmp_path, scenario):
     control = json.loads((tmp_path / "control.json").read_text())
     assert control["stats"]["ticks"] == 300
     assert json.loads((tmp_path / "robot.json").read_text())["driver"]["late_ticks"] == 0
+
+
+def _root_netns_permitted() -> bool:
+    try:
+        return os.geteuid() == 0 and subprocess.run(
+            ["unshare", "-n", "true"], capture_output=True, timeout=30).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
+@pytest.mark.skipif(not _root_netns_permitted(), reason="SCHED_FIFO and unshare -n need root")
+def test_lockstep_at_real_time_priority_on_its_own_cpu_reproduces_hfic_run(tmp_path):
+    """--rt-priority (SCHED_FIFO, the memory locked) and --cpu change when the ticks run,
+    not what they compute."""
+    path = diagrams_dir() / "exp1_figure_eight_flat.yaml"
+    cpus = sorted(os.sched_getaffinity(0))
+    run = _pair(path, HYBRID, 0.3, tmp_path, f"--lockstep --cpu {cpus[0]}",
+                f"--lockstep --cpu {cpus[-1]} --rt-priority 20", user=False)
+    assert _codes(run.stdout) == {"control": 0, "robot": 0}, \
+        (tmp_path / "robot.log").read_text() + (tmp_path / "control.log").read_text()
+    (log,) = tmp_path.glob("*_robot_*.npz")
+    _equal_to_hfic_run(path, HYBRID, 0.3, log)
+
+
+@needs_netns
+def test_a_refused_real_time_priority_is_one_line_before_any_command(tmp_path):
+    """In a user namespace SCHED_FIFO is refused: the controller says so, with what to
+    set, once it is built and before it answers anything."""
+    path = diagrams_dir() / "exp1_figure_eight_flat.yaml"
+    run = in_netns(f"{HFIC} control {path} --duration 0.1 --rt-priority 50 --out {tmp_path}")
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--rt-priority 50: SCHED_FIFO refused" in lines[0]
+    assert "rtprio 99" in lines[0]
 
 
 @needs_netns

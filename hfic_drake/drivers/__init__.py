@@ -8,6 +8,7 @@ robot as a driver) and `hfic control` (the controller half, one tick per status)
     robot.py    the robot half paced to wall clock (or lockstep), status at the controller
                 rate, the latest command applied, the drivers' expiry fallback
     control.py  the controller half driven by statuses: a tick per status, a command each
+    realtime.py a process's CPU and, for the controller, SCHED_FIFO with locked memory
     commands.py the two command-line commands (their options and exit codes)
 
 Exit codes (both commands): 0 done; 1 a numerical fault (a non-finite command, never sent);

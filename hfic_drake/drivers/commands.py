@@ -2,9 +2,10 @@
 output and exit codes; cli.py loads the scenario and checks the output paths first).
 
     hfic robot   SCENARIO [--lcm URL [--allow-network]] [--status-channel C]
-                 [--command-channel C] [--lockstep] [--timeout S] [--deadline S] ...
+                 [--command-channel C] [--lockstep] [--cpu N] [--timeout S] [--deadline S] ...
     hfic control SCENARIO [--lcm URL [--allow-network]] [--status-channel C]
-                 [--command-channel C] [--lockstep] [--timeout S] [--max-bad N] ...
+                 [--command-channel C] [--lockstep] [--cpu N] [--rt-priority N]
+                 [--timeout S] [--max-bad N] ...
 
 Exit codes: drivers/__init__.py.
 """
@@ -34,6 +35,8 @@ def add_arguments(parser, role: str) -> None:
                         help="the robot waits for each status's command: deterministic, "
                         "reproduces hfic run (both processes need it)")
     parser.add_argument("--json", default=None, help="write the summary as JSON")
+    parser.add_argument("--cpu", type=int, default=None,
+                        help="run on this CPU only (e.g. the robot on 0, the controller on 1)")
     if role == "robot":
         parser.add_argument("--timeout", type=float, default=10.0,
                             help="lockstep: seconds without a command before giving up "
@@ -49,12 +52,19 @@ def add_arguments(parser, role: str) -> None:
         parser.add_argument("--max-bad", type=int, default=20,
                             help="unusable (non-finite) statuses in a row that stop it "
                             "(exit 5; default 20)")
+        parser.add_argument("--rt-priority", type=int, default=None,
+                            help="answer the statuses at this SCHED_FIFO priority (1-99) with "
+                            "the memory locked, as libfranka does (needs root or an rtprio "
+                            "limit; default: the normal scheduler)")
 
 
-def check_bus(args) -> None:
-    """The URL and the multicast route, before the scenario is even loaded."""
+def check_options(args) -> None:
+    """The URL, the multicast route and the real-time settings, before the scenario is even
+    loaded."""
+    from . import realtime
     from .bus import check_route, parse_url
 
+    realtime.check(args.cpu, getattr(args, "rt_priority", None))
     group, port, _ = parse_url(args.lcm, args.allow_network)
     check_route(group, port)
 
@@ -63,7 +73,7 @@ def _bus(args) -> dict:
     timeout = args.timeout if args.timeout is not None else 5.0 if args.lockstep else 0.5
     return dict(url=args.lcm, allow_network=args.allow_network,
                 status_channel=args.status_channel, command_channel=args.command_channel,
-                lockstep=args.lockstep, timeout=timeout)
+                lockstep=args.lockstep, timeout=timeout, cpu=args.cpu)
 
 
 def _write_json(path, values: dict) -> None:
@@ -120,7 +130,7 @@ def control_command(args, scenario, log_path) -> int:
     """`hfic control`: runs the controller half; writes its latency log."""
     from .control import ControlOptions, run_control
 
-    options = ControlOptions(**_bus(args), max_bad=args.max_bad)
+    options = ControlOptions(**_bus(args), max_bad=args.max_bad, rt_priority=args.rt_priority)
     run = run_control(scenario, options)
     stats = run.stats
     latency = run.latency_summary()

@@ -22,7 +22,10 @@ time and publishes the command at once:
 - it ends at the scenario's duration (the robot's last status) or on a fault.
 
 The latency log holds, per tick, the wall time from the status received to the command
-published.
+published. Off that path: once a command is out, the desired motion and force of the next
+tick are computed ahead (sources.py `prepare`: they are functions of time), and the tick's
+log row is written. With `rt_priority` the loop runs at SCHED_FIFO with its memory locked
+(realtime.py), set after the build and the warm-up.
 """
 
 import dataclasses as dc
@@ -37,6 +40,7 @@ from ..model.arm import NUM_JOINTS
 from ..scenario import schema as sc
 from ..station import interrupts
 from ..station.builder import MEASURED_FORCE_PORT, build_halves
+from . import realtime
 from .bus import DEFAULT_URL
 from .robot import PeerLost, ProtocolFault, open_wire, print_flushed
 from .wire import SKIP, STOP, ControllerWire, check_status
@@ -55,6 +59,8 @@ class ControlOptions:
     timeout: float = 0.5  # [s] wall without a status, once running: the robot is gone
     start_timeout: float = 120.0  # [s] wall for the first status
     max_bad: int = 20  # non-finite statuses in a row that stop the controller
+    cpu: int | None = None  # run on this CPU only
+    rt_priority: int | None = None  # SCHED_FIFO priority of the loop (None: not real time)
 
 
 @dc.dataclass
@@ -126,11 +132,15 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
     """Runs the controller half against the bus until the duration or a fault (`code`);
     a signal ends it with its log (stats.stop says so; KeyboardInterrupt is not raised)."""
     log = log or print_flushed
+    realtime.check(options.cpu, options.rt_priority)
+    realtime.pin(options.cpu)
     wire, where = open_wire(ControllerWire, scenario, options)
     protocol = wire.protocol
     halves = build_halves(scenario)
     diagram = halves.controller
     _warm_up(halves, 1.0 / scenario.controller_rate)
+    sources = [diagram.GetSubsystemByName(name)
+               for name in ("desired_motion_source", "desired_force_source")]
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     state_input = diagram.GetInputPort("estimated_state")
@@ -154,6 +164,9 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
     code = 0
     last_heard = start = time.perf_counter()
     x = np.zeros(2 * NUM_JOINTS)
+    for source in sources:
+        source.prepare(0.0)  # (the first tick's; the first status may be a later tick)
+    realtime.make_realtime(options.rt_priority)
     gc.disable()
     try:
         with interrupts.deferred():
@@ -251,6 +264,8 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                 rows.diagnostics[i] = diagnostics_port.Eval(context)
                 rows.n += 1
                 stats.ticks += 1
+                for source in sources:
+                    source.prepare((k + 1) * T)
     except PeerLost as e:
         stats.stop, code = f"the robot: {e}", 4
     except ProtocolFault as e:

@@ -50,6 +50,7 @@ from ..station.builder import (MEASURED_FORCE_PORT, Station, add_loggers, build_
 from ..station.results import SimulationResult, StopKind
 from ..station.simulation import collect
 from ..systems.sources import DesiredForceSource, DesiredMotionSource
+from . import realtime
 from .bus import DEFAULT_URL, open_bus
 from .wire import RobotWire, check_command, protocol_of
 
@@ -78,6 +79,7 @@ class RobotOptions:
     start_timeout: float = 120.0  # [s] wall: for the first command (the controller builds)
     deadline: float = 0.0007  # [s] wall, after its status: a command later is late
     resend: float = 0.1  # [s] wall: lockstep re-sends its first status this often
+    cpu: int | None = None  # run on this CPU only
 
 
 @dc.dataclass
@@ -249,6 +251,8 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
     raised (nothing simulated); after it, a lost controller, a reflex or a signal ends the
     run with its log (`lost`, `result.stop_kind`)."""
     log = log or print_flushed
+    realtime.check(options.cpu, None)
+    realtime.pin(options.cpu)
     wire, where = open_wire(RobotWire, scenario, options)
     protocol = wire.protocol
     station = robot_station(scenario)

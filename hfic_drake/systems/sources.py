@@ -1,6 +1,11 @@
 """The source systems of the desired motion and force: a `DesiredTrajectory` and a
-`ForceProfile` (paths.py) sampled at the context's time."""
+`ForceProfile` (paths.py) sampled at the context's time.
 
+Both are functions of time only, so a real-time loop can compute a tick's value before the
+tick, while it waits for the status that starts it (`prepare`): the tick then reads the same
+values instead of computing them on its deadline (`hfic control`, drivers/control.py)."""
+
+import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..control.callbacks import weak
@@ -8,7 +13,32 @@ from ..model.motion import DesiredMotion
 from ..model.paths import DesiredTrajectory, ForceProfile
 
 
-class DesiredMotionSource(LeafSystem):
+class _TimeSource(LeafSystem):
+    """A vector output that is a function of time only, `_compute(t)`, which `prepare(t)`
+    may compute ahead for one time (an evaluation at exactly that time takes it; any other
+    time is computed then)."""
+
+    def __init__(self, name: str, size: int):
+        super().__init__()
+        self._ahead = None  # (t, value) from prepare
+        self.DeclareVectorOutputPort(name, BasicVector(size), weak(self._calc),
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _compute(self, t: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def prepare(self, t: float) -> None:
+        """Computes the output at time `t` now, for the evaluation at `t`."""
+        self._ahead = (t, self._compute(t))
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        ahead = self._ahead
+        output.SetFromVector(ahead[1] if ahead is not None and ahead[0] == t
+                             else self._compute(t))
+
+
+class DesiredMotionSource(_TimeSource):
     """The desired TCP motion of a DesiredTrajectory at the current time.
 
     .. pydrake_system::
@@ -21,16 +51,14 @@ class DesiredMotionSource(LeafSystem):
     """
 
     def __init__(self, trajectory: DesiredTrajectory):
-        super().__init__()
+        super().__init__("desired_motion", DesiredMotion.SIZE)
         self._trajectory = trajectory
-        self.DeclareVectorOutputPort("desired_motion", BasicVector(DesiredMotion.SIZE),
-                                     weak(self._calc), prerequisites_of_calc={self.time_ticket()})
 
-    def _calc(self, context, output):
-        output.SetFromVector(self._trajectory.motion(context.get_time()).to_vector())
+    def _compute(self, t: float) -> np.ndarray:
+        return self._trajectory.motion(t).to_vector()
 
 
-class DesiredForceSource(LeafSystem):
+class DesiredForceSource(_TimeSource):
     """The desired contact force of a ForceProfile at the current time.
 
     .. pydrake_system::
@@ -43,10 +71,8 @@ class DesiredForceSource(LeafSystem):
     """
 
     def __init__(self, profile: ForceProfile):
-        super().__init__()
+        super().__init__("desired_force", 1)
         self._profile = profile
-        self.DeclareVectorOutputPort("desired_force", BasicVector(1), weak(self._calc),
-                                     prerequisites_of_calc={self.time_ticket()})
 
-    def _calc(self, context, output):
-        output.SetAtIndex(0, self._profile.value(context.get_time()))
+    def _compute(self, t: float) -> np.ndarray:
+        return np.array([self._profile.value(t)])
