@@ -1,17 +1,21 @@
 """System-level checks of the foundation: the plant, the contact and the logs."""
 
+import dataclasses as dc
 import json
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator
 
 from conftest import pad_depth_for_force, pad_insets
 from hfic_drake.cli import main
 from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.station import simulation
+from hfic_drake.station.builder import build_diagram
 from hfic_drake.station.preflight import load_scenario
 from hfic_drake.station.results import SimulationResult
 from hfic_drake.station.simulation import simulate
+from hfic_drake.systems.sources import DesiredForceSource, DesiredMotionSource, desired_logs
 
 
 def test_gravity_compensation_holds_still():
@@ -129,3 +133,34 @@ def test_into_a_log_file_progress_is_one_line_per_tenth_and_no_drake_notice(monk
         f"{p} %" for p in range(10, 101, 10)]
     assert "\r" not in err
     assert [r.getMessage() for r in caplog.records if r.name == "drake"] == []
+
+
+def test_desired_logs_equal_the_sources_logs():
+    """The robot process logs no desired motion or force: `collect` evaluates the sources'
+    functions at the logged times, and gets exactly what loggers of the sources record (a
+    short run of the whole diagram, collected with and without them); and the sources equal
+    the functions over the whole run, approach, ramps and path."""
+    scenario = load_scenario(diagrams_dir() / "exp1_figure_eight_flat.yaml")
+    station = build_diagram(scenario)
+    simulator = Simulator(station.diagram)
+    simulator.AdvanceTo(0.05)
+    context = simulator.get_context()
+    logged = simulation.collect(station, context, 1.0, 0.05, "", simulation.StopKind.NONE)
+    unlogged = simulation.collect(
+        dc.replace(station, loggers={k: v for k, v in station.loggers.items()
+                                     if k not in ("desired_motion", "desired_force")}),
+        context, 1.0, 0.05, "", simulation.StopKind.NONE)
+    assert len(logged.t) == 51
+    for name in ("p_desired", "R_desired", "V_desired", "surface_uv_desired", "F_desired"):
+        np.testing.assert_array_equal(getattr(unlogged, name), getattr(logged, name), name)
+    times = np.linspace(0.0, scenario.duration, 2001)
+    motion, force = desired_logs(station.trajectory, station.force_profile, times)
+    assert np.ptp(force) > 1.0 and np.ptp(motion[:, :3], axis=0).max() > 0.05
+    for source, expected in [(DesiredMotionSource(station.trajectory), motion),
+                             (DesiredForceSource(station.force_profile), force)]:
+        source_context = source.CreateDefaultContext()
+        for t, row in zip(times, expected):
+            source_context.SetTime(t)
+            value = source.get_output_port().Eval(source_context)
+            assert np.array_equal(value, row), t
+    station.release()

@@ -49,7 +49,6 @@ from ..station.builder import (MEASURED_FORCE_PORT, Station, add_loggers, build_
                                uses_observer)
 from ..station.results import SimulationResult, StopKind
 from ..station.simulation import collect
-from ..systems.sources import DesiredForceSource, DesiredMotionSource
 from .bus import DEFAULT_URL, open_bus
 from .wire import RobotWire, check_command, protocol_of
 
@@ -143,8 +142,9 @@ def open_wire(wire_class, scenario: sc.Scenario, options) -> tuple:
 
 
 def robot_station(scenario: sc.Scenario) -> Station:
-    """The robot half with its loggers and the desired motion and force (for the log only:
-    what the controller is asked to do, a function of time), its command an input."""
+    """The robot half with its loggers, its command an input. (The log's desired motion and
+    force, what the controller is asked to do, are functions of time: `collect` evaluates
+    them at the logged times after the run, not a source every tick.)"""
     halves = build_halves(scenario)
     plan, scene = halves.plan, halves.scene
     builder = DiagramBuilder()
@@ -152,15 +152,10 @@ def robot_station(scenario: sc.Scenario) -> Station:
     command = builder.AddNamedSystem("command", PassThrough(NUM_JOINTS))
     builder.Connect(command.get_output_port(), robot.GetInputPort("actuation"))
     builder.ExportInput(command.get_input_port(), "actuation")
-    motion = builder.AddNamedSystem("desired_motion_source",
-                                    DesiredMotionSource(plan.trajectory))
-    force = builder.AddNamedSystem("desired_force_source",
-                                   DesiredForceSource(plan.force_profile))
     loggers = add_loggers(builder, scenario.log_rate, {
         "state": robot.GetOutputPort("state"), "commanded_torque": command.get_output_port(),
         "applied_torque": robot.GetOutputPort("applied_torque"),
-        "contact_wrench": robot.GetOutputPort("contact_wrench"),
-        "desired_motion": motion.get_output_port(), "desired_force": force.get_output_port()})
+        "contact_wrench": robot.GetOutputPort("contact_wrench")})
     diagram = builder.Build()
     diagram.set_name("hfic_robot")
     return Station(scenario=scenario, diagram=diagram, plant=scene.plant,

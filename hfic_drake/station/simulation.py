@@ -22,6 +22,7 @@ from ..model.motion import DesiredMotion
 from ..scenario.loader import dump_scenario
 from ..scenario.schema import Scenario
 from ..systems import visualization
+from ..systems.sources import desired_logs
 from . import interrupts
 from .builder import Station, build_diagram
 from .results import SimulationResult, StopKind, versions
@@ -176,7 +177,8 @@ def collect(station: Station, context, wall: float, duration: float, stop_reason
             stop_kind: StopKind) -> SimulationResult:
     """The SimulationResult of a station's logs in `context`. A station without the
     controller's own logs (the robot process of drivers/: `measured_wrench`, `diagnostics`)
-    records them as NaN."""
+    records them as NaN; without logs of the desired motion and force (the robot process
+    again) they are the sources' functions of time at the logged times."""
 
     def log(name, width=0):
         if name not in station.loggers:
@@ -204,7 +206,11 @@ def collect(station: Station, context, wall: float, duration: float, stop_reason
     pad_gap = np.array([surface.phi(pi + Ri @ pad.center_T) for pi, Ri in zip(p, R)]) \
         - pad.radius
     coords = np.array([surface.coordinates(pi) for pi in p])
-    desired = DesiredMotion.from_vector(log("desired_motion")[1])
+    if "desired_motion" in station.loggers:
+        desired_log, force_log = log("desired_motion")[1], log("desired_force")[1]
+    else:
+        desired_log, force_log = desired_logs(station.trajectory, station.force_profile, t)
+    desired = DesiredMotion.from_vector(desired_log)
     coords_des = np.array([surface.coordinates(pi) for pi in desired.p])
     scenario_yaml = dump_scenario(station.scenario)
     monitor = station.robot_half.GetSubsystemByName("safety_monitor")
@@ -217,7 +223,7 @@ def collect(station: Station, context, wall: float, duration: float, stop_reason
         normal_force=np.einsum("ij,ij->i", wrench[:, 3:], normals),
         phi=coords[:, 2], pad_gap=pad_gap, surface_uv=coords[:, :2], p_desired=desired.p,
         R_desired=desired.R, V_desired=np.concatenate([desired.w, desired.v], axis=1),
-        surface_uv_desired=coords_des[:, :2], F_desired=log("desired_force")[1][:, 0],
+        surface_uv_desired=coords_des[:, :2], F_desired=force_log[:, 0],
         diagnostics=log("diagnostics", len(DIAGNOSTICS))[1],
         activation=(log("activation")[1][:, 0] if "activation" in station.loggers
                     else np.zeros(N)),

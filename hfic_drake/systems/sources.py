@@ -1,6 +1,7 @@
 """The source systems of the desired motion and force: a `DesiredTrajectory` and a
 `ForceProfile` (paths.py) sampled at the context's time."""
 
+import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..control.callbacks import weak
@@ -50,3 +51,16 @@ class DesiredForceSource(LeafSystem):
 
     def _calc(self, context, output):
         output.SetAtIndex(0, self._profile.value(context.get_time()))
+
+
+def desired_logs(trajectory: DesiredTrajectory, profile: ForceProfile,
+                 times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The outputs of DesiredMotionSource and DesiredForceSource at each of `times` (the same
+    functions of the same doubles, so equal to a log of the sources at those times): the
+    robot process fills its log with them after the run instead of evaluating the sources
+    every tick. Rows: (len(times), DesiredMotion.SIZE) and (len(times), 1)."""
+    times = [float(t) for t in times]
+    motion = np.array([trajectory.motion(t).to_vector() for t in times]).reshape(
+        len(times), DesiredMotion.SIZE)
+    force = np.array([profile.value(t) for t in times]).reshape(len(times), 1)
+    return motion, force
