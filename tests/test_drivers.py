@@ -17,6 +17,7 @@ import pytest
 from pydrake.lcm import DrakeLcm
 
 from hfic_drake.drivers.bus import DEFAULT_URL, ROUTE_FIX, parse_url
+from hfic_drake.drivers.robot import RobotStats, _Driver
 from hfic_drake.drivers.wire import (IIWA, PANDA, SKIP, STOP, ControllerWire, RobotWire,
                                      check_command, check_status)
 from hfic_drake.scenario.resources import diagrams_dir
@@ -153,6 +154,20 @@ def test_unusable_statuses_and_commands_are_named():
     command = lcmt_iiwa_command()
     command.num_torques, command.joint_torque = 7, [0.0] * 6 + [math.inf]
     assert check_command(IIWA, command).startswith("joint_torque not finite")
+
+
+def test_the_success_rate_is_libfrankas_over_the_last_100_ticks():
+    """control_command_success_rate: the fraction of the last 100 ticks whose command came
+    in time (kept as a running count; the same double as the mean of the window)."""
+    driver = _Driver(None, None, RobotStats(), PANDA.expiry, PANDA.max_torque_rate)
+    assert driver.success_rate() == 1.0
+    rng = np.random.default_rng(0)
+    came = rng.random(600) < np.repeat([0.95, 0.3, 0.7], 200)
+    for k, c in enumerate(came):
+        driver.record(bool(c))
+        window = came[max(0, k + 1 - 100):k + 1]
+        assert driver.success_rate() == float(np.mean(window)), k
+    assert driver.success_rate() < 0.8
 
 
 def test_the_bus_url_is_checked():

@@ -34,6 +34,7 @@ command and then the fallback, as this robot does.)
 
 import dataclasses as dc
 import gc
+import math
 import time
 from collections import deque
 
@@ -176,6 +177,7 @@ class _Driver:
         self.latest = None  # the newest valid command
         self.previous = None  # the command before it (for the torque rate)
         self.on_time = deque(maxlen=SUCCESS_WINDOW)
+        self._on_time_count = 0  # (its sum, kept: the rate in a status every tick)
         self.hold = None  # the fallback's position, while on it
 
     def receive(self, timeout_ms: int, newest_allowed: int) -> None:
@@ -217,7 +219,7 @@ class _Driver:
             if self.hold is not None:
                 self.stats.fallback_phases[-1][1] = t
                 self.hold = None
-            if self.previous is not None and np.isfinite(self.max_rate):
+            if self.previous is not None and math.isfinite(self.max_rate):
                 dt = (latest.utime - self.previous.utime) * 1e-6
                 rate = np.abs(latest.torque - self.previous.torque) / dt
                 joint = int(np.argmax(rate))
@@ -233,8 +235,16 @@ class _Driver:
         self.stats.fallback_phases[-1][1] = t
         return self.gravity(q) + HOLD_STIFFNESS * (self.hold - q) - HOLD_DAMPING * v
 
+    def record(self, came: bool) -> None:
+        """Whether the command of a tick's status came in time."""
+        if len(self.on_time) == SUCCESS_WINDOW:
+            self._on_time_count -= self.on_time[0]
+        self.on_time.append(came)
+        self._on_time_count += came
+
     def success_rate(self) -> float:
-        return float(np.mean(self.on_time)) if self.on_time else 1.0
+        # (An integer count over the window's length: the division np.mean made.)
+        return self._on_time_count / len(self.on_time) if self.on_time else 1.0
 
 
 def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRun:
@@ -266,12 +276,13 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
     commanded_port.FixValue(context, applied)
 
     sent = []  # the last status's values (a re-send repeats them)
+    no_torque = np.zeros(NUM_JOINTS)
 
     def status(utime: int, moving: bool) -> np.ndarray:
         x = measured_state.Eval(robot_context).copy()
         sent[:] = [utime, x[:NUM_JOINTS], x[NUM_JOINTS:], measured_torque.Eval(robot_context),
-                   driver.latest.torque if driver.latest else np.zeros(NUM_JOINTS),
-                   np.zeros(NUM_JOINTS), driver.success_rate(), moving]
+                   driver.latest.torque if driver.latest else no_torque,
+                   no_torque, driver.success_rate(), moving]
         wire.send(*sent)
         return x
 
@@ -353,7 +364,7 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
                         came = True
                     else:
                         came = driver.wait(utime, tick_wall + options.deadline)
-                    driver.on_time.append(came)
+                    driver.record(came)
                     stats.late_ticks += not came
                     stats.min_success_rate = min(stats.min_success_rate,
                                                  driver.success_rate())

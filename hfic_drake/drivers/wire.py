@@ -241,6 +241,18 @@ class RobotWire(_Wire):
         super().__init__(bus, command_channel, protocol.command_type, status_channel,
                          protocol.status_type, receiver, sender)
         self._panda_fields = (0.0, PANDA_ROBOT_MODE_IDLE)
+        # The sender's inputs in the order `send` gives them (ports fetched once: a status
+        # a tick); the Panda's commanded acceleration is always zero (fixed once).
+        if protocol is PANDA:
+            names = ("position_commanded", "position_measured", "velocity_commanded",
+                     "velocity_measured", "torque_commanded", "torque_measured",
+                     "torque_external")
+            sender.get_acceleration_commanded_input_port().FixValue(
+                self.sender_context, np.zeros(NUM_JOINTS))
+        else:
+            names = ("position_commanded", "position_measured", "velocity_estimated",
+                     "torque_commanded", "torque_measured", "torque_external", "time_measured")
+        self._status_ports = [getattr(sender, f"get_{name}_input_port")() for name in names]
         self.receiver.get_position_measured_input_port().FixValue(
             self.receiver.GetMyMutableContextFromRoot(self.context), np.zeros(NUM_JOINTS))
 
@@ -265,21 +277,16 @@ class RobotWire(_Wire):
     def send(self, utime: int, q, v, tau_measured, tau_commanded, tau_external,
              success_rate: float = 1.0, moving: bool = True) -> None:
         """Publishes a status (torques in the in-process sign convention)."""
-        s, c = self.sender, self.sender_context
         if self.protocol is PANDA:
             self.context.SetTime(_time_of(utime))  # (PandaStatusSender stamps the time)
-            values = {"position_commanded": q, "position_measured": q,
-                      "velocity_commanded": v, "velocity_measured": v,
-                      "acceleration_commanded": np.zeros(NUM_JOINTS),
-                      "torque_commanded": tau_commanded, "torque_measured": tau_measured,
-                      "torque_external": -np.asarray(tau_external)}  # negated on the wire
+            values = (q, q, v, v, tau_commanded, tau_measured,
+                      -np.asarray(tau_external))  # negated on the wire
             self._panda_fields = (success_rate, PANDA_ROBOT_MODE_MOVE if moving
                                   else PANDA_ROBOT_MODE_IDLE)
         else:
-            values = {"position_commanded": q, "position_measured": q,
-                      "velocity_estimated": v, "torque_commanded": tau_commanded,
-                      "torque_measured": -np.asarray(tau_measured),  # negated on the wire
-                      "torque_external": tau_external, "time_measured": [_time_of(utime)]}
-        for name, value in values.items():
-            getattr(s, f"get_{name}_input_port")().FixValue(c, value)
+            values = (q, q, v, tau_commanded,
+                      -np.asarray(tau_measured),  # negated on the wire
+                      tau_external, [_time_of(utime)])
+        for port, value in zip(self._status_ports, values):
+            port.FixValue(self.sender_context, value)
         self._publish()

@@ -47,7 +47,7 @@ class ContactWrenchSensor(LeafSystem):
                                    self.input_port_ticket(self._poses.get_index())})
 
     def _calc(self, context, output):
-        # (Each pybind object fetched once, the wrench summed in place: ~40 % cheaper, the
+        # (Each pybind object fetched once, the wrench summed in place: ~10 % cheaper, the
         # same float operations in the same order.)
         results = self._contact.Eval(context)
         p_WT = self._poses.Eval(context)[self._body_row].multiply(self._p_BT)
