@@ -20,22 +20,21 @@ from pydrake.systems.analysis import Simulator
 
 from bench_floor import median_us
 from hfic_drake.control import activation, controllers, force_pi, robot_model
-from hfic_drake.model import paths as trajectories
 from hfic_drake.model.arm import NUM_JOINTS
 from hfic_drake.model.task_space import compute_task_space
 from hfic_drake.runs.compare import variant_scenario
 from hfic_drake.scenario.resources import diagrams_dir
 from hfic_drake.station.builder import build_diagram
 from hfic_drake.station.preflight import load_scenario
-from hfic_drake.systems import observer, safety, sensors
+from hfic_drake.systems import observer, safety, sensors, sources
 
 SCENARIOS = ("sim1_circle_flat", "exp3_cylinder_fast")
 WINDOW = 1.0  # [s] of the path
 CALLBACKS = (  # every Python callback Drake makes into our systems on the path
     (controllers.TaskSpaceController, ("_update", "_calc_external_task_force")),
     (robot_model.RobotModel, ("_calc_terms", "_calc_task_space")),
-    (trajectories.DesiredMotionSource, ("_calc",)),
-    (trajectories.DesiredForceSource, ("_calc",)),
+    (sources.DesiredMotionSource, ("_calc",)),
+    (sources.DesiredForceSource, ("_calc",)),
     (sensors.ContactWrenchSensor, ("_calc",)),
     (sensors.SampledSensor, ("_sample",)),
     (safety.SafetyMonitor, ("_update",)),
