@@ -241,8 +241,9 @@ class RobotWire(_Wire):
         super().__init__(bus, command_channel, protocol.command_type, status_channel,
                          protocol.status_type, receiver, sender)
         self._panda_fields = (0.0, PANDA_ROBOT_MODE_IDLE)
-        # The sender's inputs in the order `send` gives them (ports fetched once: a status
-        # a tick); the Panda's commanded acceleration is always zero (fixed once).
+        # The sender's inputs in the order `send` gives them, fixed once and then written in
+        # place (a status a tick; FixValue allocates anew, ~2.5x the cost); the Panda's
+        # commanded acceleration is always zero.
         if protocol is PANDA:
             names = ("position_commanded", "position_measured", "velocity_commanded",
                      "velocity_measured", "torque_commanded", "torque_measured",
@@ -252,7 +253,9 @@ class RobotWire(_Wire):
         else:
             names = ("position_commanded", "position_measured", "velocity_estimated",
                      "torque_commanded", "torque_measured", "torque_external", "time_measured")
-        self._status_ports = [getattr(sender, f"get_{name}_input_port")() for name in names]
+        self._status_inputs = [
+            port.FixValue(self.sender_context, np.zeros(port.size()))
+            for port in (getattr(sender, f"get_{name}_input_port")() for name in names)]
         self.receiver.get_position_measured_input_port().FixValue(
             self.receiver.GetMyMutableContextFromRoot(self.context), np.zeros(NUM_JOINTS))
 
@@ -287,6 +290,6 @@ class RobotWire(_Wire):
             values = (q, q, v, tau_commanded,
                       -np.asarray(tau_measured),  # negated on the wire
                       tau_external, [_time_of(utime)])
-        for port, value in zip(self._status_ports, values):
-            port.FixValue(self.sender_context, value)
+        for fixed, value in zip(self._status_inputs, values):
+            fixed.GetMutableData().get_mutable_value().SetFromVector(value)  # (invalidates)
         self._publish()
