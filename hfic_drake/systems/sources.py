@@ -76,3 +76,16 @@ class DesiredForceSource(_TimeSource):
 
     def _compute(self, t: float) -> np.ndarray:
         return np.array([self._profile.value(t)])
+
+
+def desired_logs(trajectory: DesiredTrajectory, profile: ForceProfile,
+                 times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The outputs of DesiredMotionSource and DesiredForceSource at each of `times` (the same
+    functions of the same doubles, so equal to a log of the sources at those times): the
+    robot process fills its log with them after the run instead of evaluating the sources
+    every tick. Rows: (len(times), DesiredMotion.SIZE) and (len(times), 1)."""
+    times = [float(t) for t in times]
+    motion = np.array([trajectory.motion(t).to_vector() for t in times]).reshape(
+        len(times), DesiredMotion.SIZE)
+    force = np.array([profile.value(t) for t in times]).reshape(len(times), 1)
+    return motion, force
