@@ -34,6 +34,7 @@ command and then the fallback, as this robot does.)
 
 import dataclasses as dc
 import gc
+import math
 import time
 from collections import deque
 
@@ -49,7 +50,7 @@ from ..station.builder import (MEASURED_FORCE_PORT, Station, add_loggers, build_
                                uses_observer)
 from ..station.results import SimulationResult, StopKind
 from ..station.simulation import collect
-from ..systems.sources import DesiredForceSource, DesiredMotionSource
+from . import realtime
 from .bus import DEFAULT_URL, open_bus
 from .wire import RobotWire, check_command, protocol_of
 
@@ -78,6 +79,7 @@ class RobotOptions:
     start_timeout: float = 120.0  # [s] wall: for the first command (the controller builds)
     deadline: float = 0.0007  # [s] wall, after its status: a command later is late
     resend: float = 0.1  # [s] wall: lockstep re-sends its first status this often
+    cpu: int | None = None  # run on this CPU only
 
 
 @dc.dataclass
@@ -143,8 +145,9 @@ def open_wire(wire_class, scenario: sc.Scenario, options) -> tuple:
 
 
 def robot_station(scenario: sc.Scenario) -> Station:
-    """The robot half with its loggers and the desired motion and force (for the log only:
-    what the controller is asked to do, a function of time), its command an input."""
+    """The robot half with its loggers, its command an input. (The log's desired motion and
+    force, what the controller is asked to do, are functions of time: `collect` evaluates
+    them at the logged times after the run, not a source every tick.)"""
     halves = build_halves(scenario)
     plan, scene = halves.plan, halves.scene
     builder = DiagramBuilder()
@@ -152,15 +155,10 @@ def robot_station(scenario: sc.Scenario) -> Station:
     command = builder.AddNamedSystem("command", PassThrough(NUM_JOINTS))
     builder.Connect(command.get_output_port(), robot.GetInputPort("actuation"))
     builder.ExportInput(command.get_input_port(), "actuation")
-    motion = builder.AddNamedSystem("desired_motion_source",
-                                    DesiredMotionSource(plan.trajectory))
-    force = builder.AddNamedSystem("desired_force_source",
-                                   DesiredForceSource(plan.force_profile))
     loggers = add_loggers(builder, scenario.log_rate, {
         "state": robot.GetOutputPort("state"), "commanded_torque": command.get_output_port(),
         "applied_torque": robot.GetOutputPort("applied_torque"),
-        "contact_wrench": robot.GetOutputPort("contact_wrench"),
-        "desired_motion": motion.get_output_port(), "desired_force": force.get_output_port()})
+        "contact_wrench": robot.GetOutputPort("contact_wrench")})
     diagram = builder.Build()
     diagram.set_name("hfic_robot")
     return Station(scenario=scenario, diagram=diagram, plant=scene.plant,
@@ -181,6 +179,7 @@ class _Driver:
         self.latest = None  # the newest valid command
         self.previous = None  # the command before it (for the torque rate)
         self.on_time = deque(maxlen=SUCCESS_WINDOW)
+        self._on_time_count = 0  # (its sum, kept: the rate in a status every tick)
         self.hold = None  # the fallback's position, while on it
 
     def receive(self, timeout_ms: int, newest_allowed: int) -> None:
@@ -222,7 +221,7 @@ class _Driver:
             if self.hold is not None:
                 self.stats.fallback_phases[-1][1] = t
                 self.hold = None
-            if self.previous is not None and np.isfinite(self.max_rate):
+            if self.previous is not None and math.isfinite(self.max_rate):
                 dt = (latest.utime - self.previous.utime) * 1e-6
                 rate = np.abs(latest.torque - self.previous.torque) / dt
                 joint = int(np.argmax(rate))
@@ -238,8 +237,16 @@ class _Driver:
         self.stats.fallback_phases[-1][1] = t
         return self.gravity(q) + HOLD_STIFFNESS * (self.hold - q) - HOLD_DAMPING * v
 
+    def record(self, came: bool) -> None:
+        """Whether the command of a tick's status came in time."""
+        if len(self.on_time) == SUCCESS_WINDOW:
+            self._on_time_count -= self.on_time[0]
+        self.on_time.append(came)
+        self._on_time_count += came
+
     def success_rate(self) -> float:
-        return float(np.mean(self.on_time)) if self.on_time else 1.0
+        # (An integer count over the window's length: the division np.mean made.)
+        return self._on_time_count / len(self.on_time) if self.on_time else 1.0
 
 
 def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRun:
@@ -249,6 +256,8 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
     raised (nothing simulated); after it, a lost controller, a reflex or a signal ends the
     run with its log (`lost`, `result.stop_kind`)."""
     log = log or print_flushed
+    realtime.check(options.cpu, None)
+    realtime.pin(options.cpu)
     wire, where = open_wire(RobotWire, scenario, options)
     protocol = wire.protocol
     station = robot_station(scenario)
@@ -271,12 +280,13 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
     commanded_port.FixValue(context, applied)
 
     sent = []  # the last status's values (a re-send repeats them)
+    no_torque = np.zeros(NUM_JOINTS)
 
     def status(utime: int, moving: bool) -> np.ndarray:
         x = measured_state.Eval(robot_context).copy()
         sent[:] = [utime, x[:NUM_JOINTS], x[NUM_JOINTS:], measured_torque.Eval(robot_context),
-                   driver.latest.torque if driver.latest else np.zeros(NUM_JOINTS),
-                   np.zeros(NUM_JOINTS), driver.success_rate(), moving]
+                   driver.latest.torque if driver.latest else no_torque,
+                   no_torque, driver.success_rate(), moving]
         wire.send(*sent)
         return x
 
@@ -358,7 +368,7 @@ def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRu
                         came = True
                     else:
                         came = driver.wait(utime, tick_wall + options.deadline)
-                    driver.on_time.append(came)
+                    driver.record(came)
                     stats.late_ticks += not came
                     stats.min_success_rate = min(stats.min_success_rate,
                                                  driver.success_rate())
