@@ -43,7 +43,7 @@ from ..station.builder import MEASURED_FORCE_PORT, build_halves
 from . import realtime
 from .bus import DEFAULT_URL
 from .robot import PeerLost, ProtocolFault, open_wire, print_flushed
-from .wire import SKIP, STOP, ControllerWire, check_status
+from .wire import SKIP, STOP, ControllerWire, FixedInput, check_status
 
 _TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition
 _SLICE_MS = 5  # HandleSubscriptions' wait between checks of the timeout and of signals
@@ -143,8 +143,8 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                for name in ("desired_motion_source", "desired_force_source")]
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    state_input = diagram.GetInputPort("estimated_state")
-    torque_input = diagram.GetInputPort(MEASURED_FORCE_PORT[True])
+    state_input = FixedInput(diagram.GetInputPort("estimated_state"), context)
+    torque_input = FixedInput(diagram.GetInputPort(MEASURED_FORCE_PORT[True]), context)
     actuation = diagram.GetOutputPort("actuation")
     wrench_port, diagnostics_port = (diagram.GetOutputPort("measured_wrench"),
                                      diagram.GetOutputPort("diagnostics"))
@@ -235,8 +235,8 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                     break
                 status = wire.read(data, msg)
                 x[:NUM_JOINTS], x[NUM_JOINTS:] = status.q, status.v
-                state_input.FixValue(context, x)
-                torque_input.FixValue(context, status.tau)
+                state_input.set(x)
+                torque_input.set(status.tau)
                 if tick < 0:
                     context.SetTime(t)
                     simulator.Initialize()

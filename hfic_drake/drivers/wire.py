@@ -115,6 +115,18 @@ def check_command(protocol: Protocol, msg) -> str:
     return ""
 
 
+class FixedInput:
+    """A vector input port fixed once, then written in place each tick (FixValue allocates
+    anew, about 2.5 times the cost; writing through GetMutableData invalidates what depends
+    on the port, as FixValue does)."""
+
+    def __init__(self, port, context):
+        self._value = port.FixValue(context, np.zeros(port.size()))
+
+    def set(self, value) -> None:
+        self._value.GetMutableData().get_mutable_value().SetFromVector(value)
+
+
 def _time_of(utime: int) -> float:
     """The context time whose stamp (t * 1e6, truncated by the senders) is `utime`."""
     return (utime + 0.5) * 1e-6
@@ -192,6 +204,16 @@ class ControllerWire(_Wire):
                                 IiwaCommandSender(NUM_JOINTS, IiwaControlMode.kTorqueOnly))
         super().__init__(bus, status_channel, protocol.status_type, command_channel,
                          protocol.command_type, receiver, sender)
+        self._torque = FixedInput(sender.get_torque_input_port(), self.sender_context)
+        self._time = (None if protocol is PANDA
+                      else FixedInput(sender.get_time_input_port(), self.sender_context))
+        self._receiver_outputs = (
+            (receiver.get_position_measured_output_port(),
+             receiver.get_velocity_measured_output_port(),
+             receiver.get_torque_measured_output_port()) if protocol is PANDA else
+            (receiver.get_position_measured_output_port(),
+             receiver.get_velocity_estimated_output_port(),
+             receiver.get_torque_measured_output_port()))
 
     def decode(self, data: bytes):
         """The status message of `data` (ValueError if it is not one)."""
@@ -201,22 +223,18 @@ class ControllerWire(_Wire):
         """The values of a status (`data`, decoded as `msg`) that passed `check_status`,
         through pydrake's receiver."""
         self._accept(data)
-        r, c = self.receiver, self.receiver_context
-        if self.protocol is PANDA:
-            return Status(msg.utime, r.get_position_measured_output_port().Eval(c),
-                          r.get_velocity_measured_output_port().Eval(c),
-                          r.get_torque_measured_output_port().Eval(c))
-        return Status(msg.utime, r.get_position_measured_output_port().Eval(c),
-                      r.get_velocity_estimated_output_port().Eval(c),
-                      -r.get_torque_measured_output_port().Eval(c))  # negated on the wire
+        c = self.receiver_context
+        q, v, tau = (port.Eval(c) for port in self._receiver_outputs)
+        # (The iiwa's measured torque is negated on the wire.)
+        return Status(msg.utime, q, v, tau if self.protocol is PANDA else -tau)
 
     def send(self, torque: np.ndarray, utime: int) -> None:
         """Publishes the command `torque` (gravity excluded) answering the status `utime`."""
-        self.sender.get_torque_input_port().FixValue(self.sender_context, torque)
-        if self.protocol is PANDA:
+        self._torque.set(torque)
+        if self._time is None:
             self.context.SetTime(_time_of(utime))  # (PandaCommandSender stamps the time)
         else:
-            self.sender.get_time_input_port().FixValue(self.sender_context, [_time_of(utime)])
+            self._time.set([_time_of(utime)])
         self._publish()
 
 
@@ -241,9 +259,8 @@ class RobotWire(_Wire):
         super().__init__(bus, command_channel, protocol.command_type, status_channel,
                          protocol.status_type, receiver, sender)
         self._panda_fields = (0.0, PANDA_ROBOT_MODE_IDLE)
-        # The sender's inputs in the order `send` gives them, fixed once and then written in
-        # place (a status a tick; FixValue allocates anew, ~2.5x the cost); the Panda's
-        # commanded acceleration is always zero.
+        # The sender's inputs in the order `send` gives them; the Panda's commanded
+        # acceleration is always zero.
         if protocol is PANDA:
             names = ("position_commanded", "position_measured", "velocity_commanded",
                      "velocity_measured", "torque_commanded", "torque_measured",
@@ -253,9 +270,8 @@ class RobotWire(_Wire):
         else:
             names = ("position_commanded", "position_measured", "velocity_estimated",
                      "torque_commanded", "torque_measured", "torque_external", "time_measured")
-        self._status_inputs = [
-            port.FixValue(self.sender_context, np.zeros(port.size()))
-            for port in (getattr(sender, f"get_{name}_input_port")() for name in names)]
+        self._status_inputs = [FixedInput(getattr(sender, f"get_{name}_input_port")(),
+                                          self.sender_context) for name in names]
         self.receiver.get_position_measured_input_port().FixValue(
             self.receiver.GetMyMutableContextFromRoot(self.context), np.zeros(NUM_JOINTS))
 
@@ -291,5 +307,5 @@ class RobotWire(_Wire):
                       -np.asarray(tau_measured),  # negated on the wire
                       tau_external, [_time_of(utime)])
         for fixed, value in zip(self._status_inputs, values):
-            fixed.GetMutableData().get_mutable_value().SetFromVector(value)  # (invalidates)
+            fixed.set(value)
         self._publish()
