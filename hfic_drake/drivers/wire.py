@@ -82,15 +82,15 @@ def check_status(protocol: Protocol, msg) -> tuple[str, str]:
     """("", "") for a status the controller can use; else (STOP or SKIP, what is wrong,
     naming the field). A wrong joint count or control mode is a misconfigured driver: stop;
     a non-finite value is one bad sample: skip it."""
-    if msg.num_joints != NUM_JOINTS or any(len(a) != NUM_JOINTS for a in
-                                           _status_arrays(protocol, msg).values()):
+    arrays = _status_arrays(protocol, msg)
+    if msg.num_joints != NUM_JOINTS or any(len(a) != NUM_JOINTS for a in arrays.values()):
         return STOP, (f"num_joints {msg.num_joints}: the arm has {NUM_JOINTS} joints "
                       f"(a {protocol.name} status of another robot?)")
     if protocol is PANDA and msg.control_mode != PANDA_TORQUE_MODE:
         return STOP, (f"control_mode {msg.control_mode}: the controller sends torques "
                       f"(control_mode {PANDA_TORQUE_MODE}); run {protocol.driver}")
-    for name, values in _status_arrays(protocol, msg).items():
-        if not np.isfinite(values).all():
+    for name, values in arrays.items():
+        if not all(map(math.isfinite, values)):
             return SKIP, f"{name} not finite: {list(values)}"
     return "", ""
 
