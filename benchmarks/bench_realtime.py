@@ -10,7 +10,7 @@ the controller on CPU 1 at SCHED_FIFO priority 80 with its memory locked (`--cpu
 `--plain` runs both on the normal scheduler wherever the kernel puts them (`unshare -rn`).
 
 Prints per arm: the controller's latency (status received -> command published) p50 / p99 /
-p99.9 / max and its ticks over 1 ms; the robot's late commands (not in within its deadline,
+p99.9 / max, its ticks over 1 ms and its phases (drivers/control.py); the robot's late commands (not in within its deadline,
 0.7 ms), ticks on the expiry fallback, ticks it started behind the wall clock and its largest
 lag; the force RMS error (the path phase, metrics.force_errors) of the real-time run and of
 the lockstep run, and their ratio. Goals on this 2-core machine class (issue 27): p99 <= 500
@@ -91,6 +91,10 @@ def main():
               f"p99.9 {lat['p99.9_us']:.0f} us, max {lat['max_us']:.0f} us; "
               f"{lat['over_1ms']} of {ticks} ticks over 1 ms "
               f"({100.0 * lat['over_1ms'] / ticks:.2f} %)")
+        print("    of which, p50 (p99): " + ", ".join(
+            f"{name} {lat[key + '_p50_us']:.0f} ({lat[key + '_p99_us']:.0f}) us" for name, key in
+            (("status read", "read"), ("controller half", "controller"),
+             ("command", "command"))))
         print(f"  robot: {driver['late_ticks']} late commands of {driver['ticks']} ticks "
               f"({100.0 * driver['late_ticks'] / max(1, driver['ticks']):.2f} %), "
               f"{driver['fallback_ticks']} on the expiry fallback, {driver['behind_ticks']} "

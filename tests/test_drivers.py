@@ -264,6 +264,11 @@ def test_lockstep_reproduces_hfic_run(tmp_path, scenario):
         assert reference.normal_force[-1] > 5.0  # (in contact)
     control = json.loads((tmp_path / "control.json").read_text())
     assert control["stats"]["ticks"] == 300
+    # The latency's three phases (status read, controller half, command) add up to it.
+    (control_log,) = tmp_path.glob("*_control_*.npz")
+    ticks = np.load(control_log)
+    assert ticks["phases_us"].shape == (300, 3) and (ticks["phases_us"] > 0.0).all()
+    assert np.allclose(ticks["phases_us"].sum(axis=1), ticks["latency_us"], rtol=0, atol=1e-6)
     assert json.loads((tmp_path / "robot.json").read_text())["driver"]["late_ticks"] == 0
 
 

@@ -139,6 +139,10 @@ def control_command(args, scenario, log_path) -> int:
               f"{latency['p99_us']:.0f} us, p99.9 {latency['p99.9_us']:.0f} us, max "
               f"{latency['max_us']:.0f} us; {latency['over_1ms']} of {latency['ticks']} "
               "ticks over 1 ms")
+        print(f"  of which, p50 (p99): status read {latency['read_p50_us']:.0f} "
+              f"({latency['read_p99_us']:.0f}) us, controller half "
+              f"{latency['controller_p50_us']:.0f} ({latency['controller_p99_us']:.0f}) us, "
+              f"command {latency['command_p50_us']:.0f} ({latency['command_p99_us']:.0f}) us")
     print(f"  statuses: {stats.nonincreasing} with a utime not increasing, "
           f"{stats.bad_statuses} unusable, {stats.undecodable} undecodable, "
           f"{stats.superseded} superseded, {stats.same_tick} on a tick already run, "

@@ -22,7 +22,9 @@ time and publishes the command at once:
 - it ends at the scenario's duration (the robot's last status) or on a fault.
 
 The latency log holds, per tick, the wall time from the status received to the command
-published. Off that path: once a command is out, the desired motion and force of the next
+published, and its three phases: the status read (decoded, checked, through pydrake's
+receiver, into the controller half's inputs), the controller half's tick, and the command
+(clamped, gravity taken off, through pydrake's sender onto the bus). Off that path: once a command is out, the desired motion and force of the next
 tick are computed ahead (sources.py `prepare`: they are functions of time), and the tick's
 log row is written. With `rt_priority` the loop runs at SCHED_FIFO with its memory locked
 (realtime.py), set after the build and the warm-up.
@@ -30,6 +32,7 @@ log row is written. With `rt_priority` the loop runs at SCHED_FIFO with its memo
 
 import dataclasses as dc
 import gc
+import math
 import time
 from pathlib import Path
 
@@ -47,6 +50,7 @@ from .wire import SKIP, STOP, ControllerWire, FixedInput, check_status
 
 _TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition
 _SLICE_MS = 5  # HandleSubscriptions' wait between checks of the timeout and of signals
+PHASES = ("read", "controller", "command")  # of a tick's latency (the module docstring)
 
 
 @dc.dataclass
@@ -87,25 +91,32 @@ class ControlRun:
     t: np.ndarray  # (N,) [s] the ticks answered
     utime: np.ndarray  # (N,) of their statuses
     latency_us: np.ndarray  # (N,) status received -> command published [us]
+    phases_us: np.ndarray  # (N, 3) of which: status read, controller half, command [us]
     command: np.ndarray  # (N, 7) the torque sent (gravity excluded) [Nm]
     measured_wrench: np.ndarray  # (N, 6) what the controllers saw
     diagnostics: np.ndarray  # (N, 4)
     code: int = 0  # 0, or the exit code of the fault that stopped it (drivers/__init__)
 
     def latency_summary(self) -> dict:
-        """Percentiles of the latency [us], and the ticks over 1 ms."""
+        """Percentiles of the latency [us], the ticks over 1 ms, and the p50 and p99 of each
+        phase."""
         lat = self.latency_us
         if not len(lat):
             return {}
-        return {"p50_us": float(np.percentile(lat, 50)), "p99_us": float(np.percentile(lat, 99)),
-                "p99.9_us": float(np.percentile(lat, 99.9)), "max_us": float(lat.max()),
-                "over_1ms": int((lat > 1000.0).sum()), "ticks": int(len(lat))}
+        summary = {"p50_us": float(np.percentile(lat, 50)),
+                   "p99_us": float(np.percentile(lat, 99)),
+                   "p99.9_us": float(np.percentile(lat, 99.9)), "max_us": float(lat.max()),
+                   "over_1ms": int((lat > 1000.0).sum()), "ticks": int(len(lat))}
+        for j, phase in enumerate(PHASES):
+            for p in (50, 99):
+                summary[f"{phase}_p{p}_us"] = float(np.percentile(self.phases_us[:, j], p))
+        return summary
 
     def save(self, path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, t=self.t, utime=self.utime, latency_us=self.latency_us,
-                            command=self.command, measured_wrench=self.measured_wrench,
+                            phases_us=self.phases_us, command=self.command, measured_wrench=self.measured_wrench,
                             diagnostics=self.diagnostics)
         return path
 
@@ -117,13 +128,15 @@ class _Log:
         self.n = 0
         self.t, self.utime, self.latency = (np.zeros(ticks), np.zeros(ticks, dtype=np.int64),
                                             np.zeros(ticks))
+        self.phases = np.zeros((ticks, len(PHASES)))
         self.command, self.wrench = np.zeros((ticks, NUM_JOINTS)), np.zeros((ticks, 6))
         self.diagnostics = np.zeros((ticks, 4))
 
     def run(self, stats: ControlStats, code: int) -> ControlRun:
         n = self.n
         return ControlRun(stats=stats, t=self.t[:n], utime=self.utime[:n],
-                          latency_us=self.latency[:n] * 1e6, command=self.command[:n],
+                          latency_us=self.latency[:n] * 1e6, phases_us=self.phases[:n] * 1e6,
+                          command=self.command[:n],
                           measured_wrench=self.wrench[:n], diagnostics=self.diagnostics[:n],
                           code=code)
 
@@ -154,6 +167,7 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
     T = 1.0 / scenario.controller_rate
     guard_us = 0 if options.lockstep else round(protocol.start_guard * 1e6)
     max_step = protocol.max_torque_rate * T
+    rate_limited = math.isfinite(max_step)
     stats = ControlStats()
     rows = _Log(int(scenario.duration / T) + 2)
     log(f"control: {where}; waiting for the robot ...")
@@ -241,24 +255,28 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                     context.SetTime(t)
                     simulator.Initialize()
                 tick = k
+                ticking = time.perf_counter()
                 if simulator.AdvanceTo(t + 0.5 * T).reason() == _TERMINATED:
                     raise FloatingPointError("the controller half stopped at t = "
                                              f"{t:.4f} s")
                 tau = actuation.Eval(context)
-                if not np.isfinite(tau).all():
+                ticked = time.perf_counter()
+                if not all(map(math.isfinite, tau)):
                     raise FloatingPointError(f"non-finite command at t = {t:.4f} s: {tau}")
                 clamped = np.clip(tau, -limit, limit)
                 stats.torque_clamps += int((clamped != tau).sum())
                 dynamics.plant.SetPositions(model_context, status.q)
                 command = clamped + dynamics.plant.CalcGravityGeneralizedForces(model_context)
-                if previous is not None and np.isfinite(max_step):
+                if previous is not None and rate_limited:
                     limited = np.clip(command, previous - max_step, previous + max_step)
                     stats.rate_limits += int((limited != command).sum())
                     command = limited
                 wire.send(command, msg.utime)
                 previous, answered = command, msg.utime
                 i = rows.n
-                rows.latency[i] = time.perf_counter() - arrived
+                sent = time.perf_counter()
+                rows.latency[i] = sent - arrived
+                rows.phases[i] = ticking - arrived, ticked - ticking, sent - ticked
                 rows.t[i], rows.utime[i], rows.command[i] = t, msg.utime, command
                 rows.wrench[i] = wrench_port.Eval(context)
                 rows.diagnostics[i] = diagnostics_port.Eval(context)
