@@ -40,6 +40,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator, SimulatorStatus
 
 from ..model.arm import NUM_JOINTS
+from ..model.compiled import all_finite, kernel, read_only, warm_up
 from ..scenario import schema as sc
 from ..station import interrupts
 from ..station.builder import MEASURED_FORCE_PORT, build_halves
@@ -261,16 +262,15 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                                              f"{t:.4f} s")
                 tau = actuation.Eval(context)
                 ticked = time.perf_counter()
-                if not all(map(math.isfinite, tau)):
+                if not all_finite(tau):
                     raise FloatingPointError(f"non-finite command at t = {t:.4f} s: {tau}")
-                clamped = np.clip(tau, -limit, limit)
-                stats.torque_clamps += int((clamped != tau).sum())
+                clamped, count = clamp(tau, -limit, limit)
+                stats.torque_clamps += count
                 dynamics.plant.SetPositions(model_context, status.q)
                 command = clamped + dynamics.plant.CalcGravityGeneralizedForces(model_context)
                 if previous is not None and rate_limited:
-                    limited = np.clip(command, previous - max_step, previous + max_step)
-                    stats.rate_limits += int((limited != command).sum())
-                    command = limited
+                    command, count = clamp(command, previous - max_step, previous + max_step)
+                    stats.rate_limits += count
                 wire.send(command, msg.utime)
                 previous, answered = command, msg.utime
                 i = rows.n
@@ -293,6 +293,30 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
     finally:
         gc.enable()
     return rows.run(stats, code)
+
+
+@kernel
+def clamp(x, low, high):
+    """x clamped to [low, high] entry by entry (np.clip's values: each entry is x's, low's
+    or high's), and how many entries were clamped."""
+    y = np.empty(x.size)
+    count = 0
+    for i in range(x.size):
+        if x[i] < low[i]:
+            y[i], count = low[i], count + 1
+        elif x[i] > high[i]:
+            y[i], count = high[i], count + 1
+        else:
+            y[i] = x[i]
+    return y, count
+
+
+@warm_up
+def _load_kernels(sample) -> None:
+    bound = np.ones(len(sample.q))
+    for x in (sample.q, read_only(sample.q)):  # (a sum; the actuation port's value)
+        clamp(x, -bound, bound)
+    all_finite(read_only(sample.q))
 
 
 def _warm_up(halves, T: float) -> None:

@@ -13,9 +13,10 @@ them so, and both hand out the "correct" sign of an in-process diagram.
 Every received message is decoded and checked here (`check_status`, `check_command`) before
 pydrake's receiver sees it: the receivers stop the process (a failed DRAKE_DEMAND) on a
 wrong joint count. The checked bytes reach the receivers over a private in-process memq://
-bus, and the senders' messages leave by it too: the Panda's status then gets the four
-fields PandaStatusSender leaves at zero (control_mode, robot_mode,
-control_command_success_rate, robot_utime), which drake-franka-driver fills.
+bus. The senders publish onto the bus, except the Panda's status sender: its messages leave
+by the memq:// bus too, to get the four fields PandaStatusSender leaves at zero
+(control_mode, robot_mode, control_command_success_rate, robot_utime), which
+drake-franka-driver fills.
 """
 
 import dataclasses as dc
@@ -133,11 +134,13 @@ def _time_of(utime: int) -> float:
 
 
 class _Wire:
-    """The systems of one end, with the memq:// gate between them and the bus."""
+    """The systems of one end, with the memq:// gate between the bus and the receiver (and,
+    when `rewrite` is given, between the sender and the bus: each message it sends is
+    `rewrite(bytes)` on the bus)."""
 
     def __init__(self, bus: DrakeLcm, inbound: str, inbound_type, outbound: str,
-                 outbound_type, receiver, sender):
-        self.bus, self._outbound = bus, outbound
+                 outbound_type, receiver, sender, rewrite=None):
+        self.bus, self._outbound, self._rewrite = bus, outbound, rewrite
         self._gate = DrakeLcm("memq://")
         builder = DiagramBuilder()
         subscriber = builder.AddSystem(LcmSubscriberSystem.Make(
@@ -148,7 +151,8 @@ class _Wire:
             else receiver.get_input_port()))
         self.sender = builder.AddSystem(sender)
         publisher = builder.AddSystem(LcmPublisherSystem.Make(
-            channel=outbound, lcm_type=outbound_type, lcm=self._gate, publish_period=0.0,
+            channel=outbound, lcm_type=outbound_type,
+            lcm=bus if rewrite is None else self._gate, publish_period=0.0,
             use_cpp_serializer=True, publish_triggers={TriggerType.kForced}))
         builder.Connect(self.sender.get_output_port(), publisher.get_input_port())
         self.diagram = builder.Build()
@@ -158,10 +162,11 @@ class _Wire:
         self._inbox = []
         self._inbound = inbound
         bus.Subscribe(inbound, self._inbox.append)
-        self._gate.Subscribe(outbound, self._forward)
+        if rewrite is not None:
+            self._gate.Subscribe(outbound, self._forward)
 
     def _forward(self, data: bytes) -> None:
-        self.bus.Publish(self._outbound, data)
+        self.bus.Publish(self._outbound, self._rewrite(data))
 
     def poll(self, timeout_ms: int) -> list[bytes]:
         """The messages that arrived within `timeout_ms` (0: those waiting), oldest first."""
@@ -177,7 +182,8 @@ class _Wire:
 
     def _publish(self) -> None:
         self.diagram.ForcedPublish(self.context)
-        self._gate.HandleSubscriptions(0)  # (-> _forward, onto the bus)
+        if self._rewrite is not None:
+            self._gate.HandleSubscriptions(0)  # (-> _forward, onto the bus)
 
 
 @dc.dataclass
@@ -257,7 +263,8 @@ class RobotWire(_Wire):
             receiver, sender = (IiwaCommandReceiver(NUM_JOINTS, IiwaControlMode.kTorqueOnly),
                                 IiwaStatusSender(NUM_JOINTS))
         super().__init__(bus, command_channel, protocol.command_type, status_channel,
-                         protocol.status_type, receiver, sender)
+                         protocol.status_type, receiver, sender,
+                         rewrite=self._fill_panda_status if protocol is PANDA else None)
         self._panda_fields = (0.0, PANDA_ROBOT_MODE_IDLE)
         # The sender's inputs in the order `send` gives them; the Panda's commanded
         # acceleration is always zero.
@@ -275,13 +282,12 @@ class RobotWire(_Wire):
         self.receiver.get_position_measured_input_port().FixValue(
             self.receiver.GetMyMutableContextFromRoot(self.context), np.zeros(NUM_JOINTS))
 
-    def _forward(self, data: bytes) -> None:
-        if self.protocol is PANDA:  # the fields PandaStatusSender leaves at zero
-            msg = lcmt_panda_status.decode(data)
-            msg.control_command_success_rate, msg.robot_mode = self._panda_fields
-            msg.control_mode, msg.robot_utime = PANDA_TORQUE_MODE, msg.utime
-            data = msg.encode()
-        super()._forward(data)
+    def _fill_panda_status(self, data: bytes) -> bytes:
+        """The fields PandaStatusSender leaves at zero."""
+        msg = lcmt_panda_status.decode(data)
+        msg.control_command_success_rate, msg.robot_mode = self._panda_fields
+        msg.control_mode, msg.robot_utime = PANDA_TORQUE_MODE, msg.utime
+        return msg.encode()
 
     def decode(self, data: bytes):
         return self.protocol.command_type.decode(data)
