@@ -327,6 +327,29 @@ def test_the_controller_stops_when_the_robot_dies(tmp_path):
 
 
 @needs_netns
+def test_the_first_answer_is_to_a_status_it_waited_for(tmp_path):
+    """A Panda robot sends statuses long before the controller is built; the controller
+    drops the backlog unanswered and answers a status that arrived while it waited, so the
+    robot's physics starts within about that answer's latency (it starts at the utime the
+    first command answers: answering the backlog's oldest status, it started 65-145 ms late
+    and the controller then ran those ticks in one go)."""
+    path = diagrams_dir() / "panda" / "exp1_figure_eight_flat.yaml"
+    robot = _process("robot", path, HYBRID, 0.3, tmp_path)
+    control = _process("control", path, HYBRID, 0.3, tmp_path)
+    run = in_netns(f"{robot} & R=$!; until grep -q 'waiting for the controller' "
+                   f"{tmp_path}/robot.log 2>/dev/null; do sleep 0.05; done; sleep 0.5; "
+                   f"{control}; echo control=$?; wait $R; echo robot=$?")
+    assert _codes(run.stdout) == {"control": 0, "robot": 0}, \
+        (tmp_path / "robot.log").read_text() + (tmp_path / "control.log").read_text()
+    stats = json.loads((tmp_path / "control.json").read_text())["stats"]
+    start = json.loads((tmp_path / "robot.json").read_text())["driver"]["start_time"]
+    (log,) = tmp_path.glob("*_control_*.npz")
+    first_latency = np.load(log)["latency_us"][0] * 1e-6
+    assert stats["stale_statuses"] > 0
+    assert start <= first_latency + 0.005, (start, first_latency)
+
+
+@needs_netns
 def test_the_robot_falls_back_when_the_controller_dies(tmp_path):
     """The controller killed mid-run: the robot's commands expire (iiwa: 50 ms) and the
     driver's fallback holds the arm to the end, counted and kept as a phase; exit 0."""

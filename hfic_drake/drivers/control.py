@@ -4,6 +4,11 @@ The loop blocks in `DrakeLcm.HandleSubscriptions` (one thread: it holds the GIL)
 newest status (wire.check_status), advances the controller half's simulator to the status
 time and publishes the command at once:
 
+- until it has answered once, a status that was waiting when it polled (queued while it was
+  built, or a backlog behind it) is dropped unanswered and counted (stale): its first answer
+  is to a status that arrived while it waited, so that the robot's physics starts at once
+  (its time zero is the utime the first command answers; answering an old status, the
+  controller would then run every tick between in one go at its second status);
 - time is the status utime: the controller's time zero is the utime of the first status it
   answers, and each status is the controller tick nearest to its utime (a status on a tick
   already run is skipped and counted; ticks passed over are run on the newer status);
@@ -24,10 +29,11 @@ time and publishes the command at once:
 The latency log holds, per tick, the wall time from the status received to the command
 published, and its three phases: the status read (decoded, checked, through pydrake's
 receiver, into the controller half's inputs), the controller half's tick, and the command
-(clamped, gravity taken off, through pydrake's sender onto the bus). Off that path: once a command is out, the desired motion and force of the next
-tick are computed ahead (sources.py `prepare`: they are functions of time), and the tick's
-log row is written. With `rt_priority` the loop runs at SCHED_FIFO with its memory locked
-(realtime.py), set after the build and the warm-up.
+(clamped, gravity taken off, through pydrake's sender onto the bus). Off that path: once a
+command is out, the desired motion and force of the next tick are computed ahead (sources.py
+`prepare`: they are functions of time), and the tick's log row is written. With
+`rt_priority` the loop runs at SCHED_FIFO with its memory locked (realtime.py), set after the
+build and the warm-up.
 """
 
 import dataclasses as dc
@@ -51,6 +57,7 @@ from .wire import SKIP, STOP, ControllerWire, FixedInput, check_status
 
 _TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition
 _SLICE_MS = 5  # HandleSubscriptions' wait between checks of the timeout and of signals
+_WAITED = 2e-4  # [s] a poll that took this long waited for its status (the first answer's)
 PHASES = ("read", "controller", "command")  # of a tick's latency (the module docstring)
 
 
@@ -71,6 +78,7 @@ class ControlOptions:
 @dc.dataclass
 class ControlStats:
     ticks: int = 0
+    stale_statuses: int = 0  # waiting when polled, before the first answer: dropped
     guard_statuses: int = 0  # heard during the start guard
     nonincreasing: int = 0  # statuses whose utime did not increase
     resent_commands: int = 0  # the status answered last came again: its command re-sent
@@ -190,6 +198,7 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                     stats.stop = f"interrupted by {interrupts.requested()}"
                     code = 130
                     break
+                polled = time.perf_counter()
                 received = wire.poll(_SLICE_MS)
                 arrived = time.perf_counter()
                 if not received:
@@ -225,6 +234,9 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                                             f"first: {stats.first_bad_status}")
                     continue
                 bad_in_row = 0
+                if tick < 0 and arrived - polled < _WAITED:
+                    stats.stale_statuses += 1
+                    continue
                 if last_utime is not None and msg.utime <= last_utime:
                     stats.nonincreasing += 1
                     if previous is not None and msg.utime == answered:
