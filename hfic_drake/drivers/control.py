@@ -4,9 +4,9 @@ The loop blocks in `DrakeLcm.HandleSubscriptions` (one thread: it holds the GIL)
 newest status (wire.check_status), advances the controller half's simulator to the status
 time and publishes the command at once:
 
-- until it has answered once, a status that was waiting when it polled (queued while it was
-  built, or a backlog behind it) is dropped unanswered and counted (stale): its first answer
-  is to a status that arrived while it waited, so that the robot's physics starts at once
+- its first answer (after the start guard) is to a status that arrived while it waited: one
+  already waiting when it polled (queued while it was built, or a backlog behind it) is
+  dropped unanswered and counted (stale), so that the robot's physics starts at once
   (its time zero is the utime the first command answers; answering an old status, the
   controller would then run every tick between in one go at its second status);
 - time is the status utime: the controller's time zero is the utime of the first status it
@@ -78,7 +78,7 @@ class ControlOptions:
 @dc.dataclass
 class ControlStats:
     ticks: int = 0
-    stale_statuses: int = 0  # waiting when polled, before the first answer: dropped
+    stale_statuses: int = 0  # waiting when polled, before the first answer: not answered
     guard_statuses: int = 0  # heard during the start guard
     nonincreasing: int = 0  # statuses whose utime did not increase
     resent_commands: int = 0  # the status answered last came again: its command re-sent
@@ -234,9 +234,6 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                                             f"first: {stats.first_bad_status}")
                     continue
                 bad_in_row = 0
-                if tick < 0 and arrived - polled < _WAITED:
-                    stats.stale_statuses += 1
-                    continue
                 if last_utime is not None and msg.utime <= last_utime:
                     stats.nonincreasing += 1
                     if previous is not None and msg.utime == answered:
@@ -244,12 +241,16 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                         wire.send(previous, answered)
                         stats.resent_commands += 1
                     continue
-                last_utime = msg.utime
+                before, last_utime = last_utime, msg.utime
                 if first_utime is None:
                     first_utime = msg.utime
                 if u_start is None:
                     if msg.utime - first_utime < guard_us:
                         stats.guard_statuses += 1
+                        continue
+                    if arrived - polled < _WAITED:  # (stale: not the first to answer)
+                        stats.stale_statuses += 1
+                        last_utime = before  # (a lockstep robot re-sends it)
                         continue
                     u_start = msg.utime
                 k = round((msg.utime - u_start) * 1e-6 / T)
