@@ -143,7 +143,8 @@ def control_command(args, scenario, log_path) -> int:
               f"({latency['read_p99_us']:.0f}) us, controller half "
               f"{latency['controller_p50_us']:.0f} ({latency['controller_p99_us']:.0f}) us, "
               f"command {latency['command_p50_us']:.0f} ({latency['command_p99_us']:.0f}) us")
-    print(f"  statuses: {stats.nonincreasing} with a utime not increasing, "
+    print(f"  statuses: {stats.stale_statuses} stale before the first answer, "
+          f"{stats.nonincreasing} with a utime not increasing, "
           f"{stats.bad_statuses} unusable, {stats.undecodable} undecodable, "
           f"{stats.superseded} superseded, {stats.same_tick} on a tick already run, "
           f"{stats.passed_ticks} ticks passed over; clamps: {stats.torque_clamps} torque, "
