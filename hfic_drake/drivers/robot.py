@@ -179,7 +179,6 @@ class _Driver:
         self.latest = None  # the newest valid command
         self.previous = None  # the command before it (for the torque rate)
         self.on_time = deque(maxlen=SUCCESS_WINDOW)
-        self._on_time_count = 0  # (its sum, kept: the rate in a status every tick)
         self.hold = None  # the fallback's position, while on it
 
     def receive(self, timeout_ms: int, newest_allowed: int) -> None:
@@ -239,14 +238,11 @@ class _Driver:
 
     def record(self, came: bool) -> None:
         """Whether the command of a tick's status came in time."""
-        if len(self.on_time) == SUCCESS_WINDOW:
-            self._on_time_count -= self.on_time[0]
         self.on_time.append(came)
-        self._on_time_count += came
 
     def success_rate(self) -> float:
         # (An integer count over the window's length: the division np.mean made.)
-        return self._on_time_count / len(self.on_time) if self.on_time else 1.0
+        return sum(self.on_time) / len(self.on_time) if self.on_time else 1.0
 
 
 def run_robot(scenario: sc.Scenario, options: RobotOptions, log=None) -> RobotRun:
