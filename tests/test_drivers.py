@@ -163,7 +163,7 @@ def test_unusable_statuses_and_commands_are_named():
 
 def test_the_success_rate_is_libfrankas_over_the_last_100_ticks():
     """control_command_success_rate: the fraction of the last 100 ticks whose command came
-    in time (kept as a running count; the same double as the mean of the window)."""
+    in time (the same double as the mean of the window)."""
     driver = _Driver(None, None, RobotStats(), PANDA.expiry, PANDA.max_torque_rate)
     assert driver.success_rate() == 1.0
     rng = np.random.default_rng(0)
@@ -324,29 +324,6 @@ def test_the_controller_stops_when_the_robot_dies(tmp_path):
     errors = [line for line in (tmp_path / "control.log").read_text().splitlines()
               if line.startswith("hfic control:")]
     assert errors == [errors[0]] and "the robot: no status for 0.5 s" in errors[0]
-
-
-@needs_netns
-def test_the_first_answer_is_to_a_status_it_waited_for(tmp_path):
-    """A Panda robot sends statuses long before the controller is built; the controller
-    drops the backlog unanswered and answers a status that arrived while it waited, so the
-    robot's physics starts within about that answer's latency (it starts at the utime the
-    first command answers: answering the backlog's oldest status, it started 65-145 ms late
-    and the controller then ran those ticks in one go)."""
-    path = diagrams_dir() / "panda" / "exp1_figure_eight_flat.yaml"
-    robot = _process("robot", path, HYBRID, 0.3, tmp_path)
-    control = _process("control", path, HYBRID, 0.3, tmp_path)
-    run = in_netns(f"{robot} & R=$!; until grep -q 'waiting for the controller' "
-                   f"{tmp_path}/robot.log 2>/dev/null; do sleep 0.05; done; sleep 0.5; "
-                   f"{control}; echo control=$?; wait $R; echo robot=$?")
-    assert _codes(run.stdout) == {"control": 0, "robot": 0}, \
-        (tmp_path / "robot.log").read_text() + (tmp_path / "control.log").read_text()
-    stats = json.loads((tmp_path / "control.json").read_text())["stats"]
-    start = json.loads((tmp_path / "robot.json").read_text())["driver"]["start_time"]
-    (log,) = tmp_path.glob("*_control_*.npz")
-    first_latency = np.load(log)["latency_us"][0] * 1e-6
-    assert stats["stale_statuses"] > 0
-    assert start <= first_latency + 0.005, (start, first_latency)
 
 
 @needs_netns

@@ -4,11 +4,11 @@ The loop blocks in `DrakeLcm.HandleSubscriptions` (one thread: it holds the GIL)
 newest status (wire.check_status), advances the controller half's simulator to the status
 time and publishes the command at once:
 
-- its first answer (after the start guard) is to a status that arrived while it waited: one
-  already waiting when it polled (queued while it was built, or a backlog behind it) is
-  dropped unanswered and counted (stale), so that the robot's physics starts at once
-  (its time zero is the utime the first command answers; answering an old status, the
-  controller would then run every tick between in one go at its second status);
+- until its first answer, it reads past the backlog of statuses queued while it was built
+  (`_newest_statuses`; those passed over are counted stale), so that its first answer is to
+  a current status and the robot's physics starts at once (its time zero is the utime the
+  first command answers; answering an old status, the controller would then run every tick
+  between in one go at its second status);
 - time is the status utime: the controller's time zero is the utime of the first status it
   answers, and each status is the controller tick nearest to its utime (a status on a tick
   already run is skipped and counted; ticks passed over are run on the newer status);
@@ -20,9 +20,10 @@ time and publishes the command at once:
 - it carries the utime of the status it answers (the drivers expire commands by it);
 - a status whose utime does not increase is skipped and counted (drake-iiwa-driver sends -1
   for its first 200); if it is the status answered last, its command is sent again (the
-  lockstep robot re-sends a status whose command it did not get: LCM can drop a message); a non-finite one is skipped and counted, `max_bad` of them in a row
-  stop the controller; a wrong joint count or control mode stops it at once (exit 5); an
-  undecodable message is counted and ignored;
+  lockstep robot re-sends a status whose command it did not get: LCM can drop a message); a
+  non-finite one is skipped and counted, `max_bad` of them in a row stop the controller; a
+  wrong joint count or control mode stops it at once (exit 5); an undecodable message is
+  counted and ignored;
 - no status for `timeout` s: it publishes nothing more and stops (exit 4);
 - it ends at the scenario's duration (the robot's last status) or on a fault.
 
@@ -57,7 +58,7 @@ from .wire import SKIP, STOP, ControllerWire, FixedInput, check_status
 
 _TERMINATED = SimulatorStatus.ReturnReason.kReachedTerminationCondition
 _SLICE_MS = 5  # HandleSubscriptions' wait between checks of the timeout and of signals
-_WAITED = 2e-4  # [s] a poll that took this long waited for its status (the first answer's)
+_WAITED = 2e-4  # [s] a poll that took this long waited for its message (not a backlog's)
 PHASES = ("read", "controller", "command")  # of a tick's latency (the module docstring)
 
 
@@ -78,7 +79,7 @@ class ControlOptions:
 @dc.dataclass
 class ControlStats:
     ticks: int = 0
-    stale_statuses: int = 0  # waiting when polled, before the first answer: not answered
+    stale_statuses: int = 0  # a backlog's, passed over before the first answer
     guard_statuses: int = 0  # heard during the start guard
     nonincreasing: int = 0  # statuses whose utime did not increase
     resent_commands: int = 0  # the status answered last came again: its command re-sent
@@ -125,8 +126,8 @@ class ControlRun:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, t=self.t, utime=self.utime, latency_us=self.latency_us,
-                            phases_us=self.phases_us, command=self.command, measured_wrench=self.measured_wrench,
-                            diagnostics=self.diagnostics)
+                            phases_us=self.phases_us, command=self.command,
+                            measured_wrench=self.measured_wrench, diagnostics=self.diagnostics)
         return path
 
 
@@ -198,7 +199,6 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                     stats.stop = f"interrupted by {interrupts.requested()}"
                     code = 130
                     break
-                polled = time.perf_counter()
                 received = wire.poll(_SLICE_MS)
                 arrived = time.perf_counter()
                 if not received:
@@ -211,6 +211,8 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                                        f"t = {_t(last_utime, u_start):.3f} s)")
                     continue
                 last_heard = arrived
+                if tick < 0:  # (before the first answer: the newest of a backlog)
+                    received = _newest_statuses(wire, received, stats)
                 msg = data = None
                 for i in range(len(received) - 1, -1, -1):  # the newest one that decodes
                     try:
@@ -241,16 +243,12 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
                         wire.send(previous, answered)
                         stats.resent_commands += 1
                     continue
-                before, last_utime = last_utime, msg.utime
+                last_utime = msg.utime
                 if first_utime is None:
                     first_utime = msg.utime
                 if u_start is None:
                     if msg.utime - first_utime < guard_us:
                         stats.guard_statuses += 1
-                        continue
-                    if arrived - polled < _WAITED:  # (stale: not the first to answer)
-                        stats.stale_statuses += 1
-                        last_utime = before  # (a lockstep robot re-sends it)
                         continue
                     u_start = msg.utime
                 k = round((msg.utime - u_start) * 1e-6 / T)
@@ -308,6 +306,22 @@ def run_control(scenario: sc.Scenario, options: ControlOptions, log=None) -> Con
     return rows.run(stats, code)
 
 
+def _newest_statuses(wire, received: list, stats: ControlStats) -> list:
+    """What `received` leaves once the backlog behind it is read: LCM hands a backlog out one
+    message per blocking poll (a poll with no wait does not see it), so this polls up to 1 ms
+    at a time until a poll finds nothing (then `received` was the newest) or waits for what
+    it finds (it arrived after the backlog); the statuses passed over are counted stale."""
+    while True:
+        polled = time.perf_counter()
+        newer = wire.poll(1)
+        if not newer:
+            return received
+        stats.stale_statuses += len(received)
+        received = newer
+        if time.perf_counter() - polled >= _WAITED:
+            return received
+
+
 @kernel
 def clamp(x, low, high):
     """x clamped to [low, high] entry by entry (np.clip's values: each entry is x's, low's
@@ -329,7 +343,6 @@ def _load_kernels(sample) -> None:
     bound = np.ones(len(sample.q))
     for x in (sample.q, read_only(sample.q)):  # (a sum; the actuation port's value)
         clamp(x, -bound, bound)
-    all_finite(read_only(sample.q))
 
 
 def _warm_up(halves, T: float) -> None:
